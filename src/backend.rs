@@ -1,0 +1,185 @@
+//! Choosing a burn [`Device`] at run time.
+//!
+//! Library code never names a backend type: it takes a `&Device`. The binary picks one
+//! here, once, from `--backend`.
+
+use std::fmt;
+use std::str::FromStr;
+use std::sync::{Mutex, OnceLock};
+
+use burn::tensor::{Device, DeviceKind};
+
+use crate::{Error, Result};
+
+/// The backends this crate is built with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum BackendKind {
+    /// burn-ndarray (CPU). Deprecated upstream since burn 0.22, kept for reference numerics.
+    NdArray,
+    /// burn-flex, burn's pure-Rust CPU backend; the default.
+    Flex,
+    /// wgpu (Vulkan, Metal, DX12, or a software adapter such as lavapipe).
+    Wgpu,
+}
+
+impl BackendKind {
+    pub const ALL: [BackendKind; 3] = [BackendKind::NdArray, BackendKind::Flex, BackendKind::Wgpu];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::NdArray => "ndarray",
+            BackendKind::Flex => "flex",
+            BackendKind::Wgpu => "wgpu",
+        }
+    }
+}
+
+impl fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for BackendKind {
+    type Err = Error;
+    fn from_str(s: &str) -> Result<Self> {
+        BackendKind::ALL
+            .into_iter()
+            .find(|k| k.name().eq_ignore_ascii_case(s))
+            .ok_or_else(|| Error::InvalidArgument(format!("unknown backend {s:?}; expected ndarray, flex or wgpu")))
+    }
+}
+
+/// What wgpu reports about one adapter.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct AdapterInfo {
+    pub name: String,
+    /// Driver name, e.g. `llvmpipe` for Mesa's lavapipe.
+    pub driver: String,
+    pub driver_info: String,
+    /// `DiscreteGpu`, `IntegratedGpu`, `VirtualGpu`, `Cpu` or `Other`.
+    pub device_type: String,
+    /// Graphics API: `Vulkan`, `Metal`, `Dx12`, `Gl`.
+    pub api: String,
+}
+
+impl AdapterInfo {
+    /// True for CPU/software adapters (lavapipe, llvmpipe, WARP), which look like GPUs otherwise.
+    pub fn is_software(&self) -> bool {
+        self.device_type == "Cpu"
+            || ["llvmpipe", "lavapipe", "swiftshader", "warp"]
+                .iter()
+                .any(|s| self.name.to_lowercase().contains(s) || self.driver.to_lowercase().contains(s))
+    }
+}
+
+/// Every wgpu adapter on this machine, in wgpu's order. Empty when there is none.
+pub fn wgpu_adapters() -> Vec<AdapterInfo> {
+    use burn::tensor::wgpu::wgpu;
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapters = block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    adapters
+        .iter()
+        .map(|a| {
+            let i = a.get_info();
+            AdapterInfo {
+                name: i.name,
+                driver: i.driver,
+                driver_info: i.driver_info,
+                device_type: format!("{:?}", i.device_type),
+                api: format!("{:?}", i.backend),
+            }
+        })
+        .collect()
+}
+
+/// Native wgpu futures resolve immediately; poll with a no-op waker rather than pull in an executor.
+fn block_on<F: std::future::Future>(fut: F) -> F::Output {
+    let mut fut = std::pin::pin!(fut);
+    let mut cx = std::task::Context::from_waker(std::task::Waker::noop());
+    loop {
+        if let std::task::Poll::Ready(v) = fut.as_mut().poll(&mut cx) {
+            return v;
+        }
+        std::thread::yield_now();
+    }
+}
+
+/// The device for `kind`. `wgpu_index` picks the N-th adapter of [`wgpu_adapters`]
+/// (default: wgpu's preferred one). Fails with a clear error when wgpu has no adapter.
+pub fn device(kind: BackendKind, wgpu_index: Option<usize>) -> Result<Device> {
+    match kind {
+        #[allow(deprecated)]
+        BackendKind::NdArray => Ok(Device::ndarray()),
+        BackendKind::Flex => Ok(Device::flex()),
+        BackendKind::Wgpu => wgpu_device(wgpu_index),
+    }
+}
+
+/// Like [`device`], with autodiff enabled (for training and gradient checks).
+pub fn autodiff_device(kind: BackendKind, wgpu_index: Option<usize>) -> Result<Device> {
+    Ok(device(kind, wgpu_index)?.autodiff())
+}
+
+fn wgpu_device(index: Option<usize>) -> Result<Device> {
+    let err = |message: String| Error::Backend { backend: "wgpu".into(), message };
+    let adapters = wgpu_adapters();
+    if adapters.is_empty() {
+        return Err(err(
+            "no wgpu adapter found (no GPU driver; on Debian, `apt-get install mesa-vulkan-drivers` gives the lavapipe software adapter)".into(),
+        ));
+    }
+    let kind = match index {
+        None => DeviceKind::DefaultDevice,
+        Some(i) => {
+            let a = adapters.get(i).ok_or_else(|| {
+                err(format!("--device {i} is out of range: {} adapter(s) found", adapters.len()))
+            })?;
+            let nth = adapters[..i].iter().filter(|b| b.device_type == a.device_type).count();
+            match a.device_type.as_str() {
+                "DiscreteGpu" => DeviceKind::DiscreteGpu(nth),
+                "IntegratedGpu" => DeviceKind::IntegratedGpu(nth),
+                "VirtualGpu" => DeviceKind::VirtualGpu(nth),
+                "Cpu" => DeviceKind::Cpu,
+                other => return Err(err(format!("adapter {i} has unsupported type {other}"))),
+            }
+        }
+    };
+    // A selector can be initialised once per process; keep the devices we made.
+    static INIT: OnceLock<Mutex<Vec<(String, Device)>>> = OnceLock::new();
+    let key = format!("{kind:?}");
+    let mut cache = INIT.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+    if let Some((_, d)) = cache.iter().find(|(k, _)| *k == key) {
+        return Ok(d.clone());
+    }
+    let d = Device::wgpu_options()
+        .device_kind(kind)
+        .init()
+        .map_err(|e| err(format!("could not initialise adapter: {e}")))?;
+    cache.push((key, d.clone()));
+    Ok(d)
+}
+
+/// Threads rayon (and so the CPU backends) use.
+pub fn cpu_threads() -> usize {
+    rayon::current_num_threads()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parses_names() {
+        assert_eq!("FLEX".parse::<BackendKind>().unwrap(), BackendKind::Flex);
+        assert!("cuda".parse::<BackendKind>().is_err());
+        let a = AdapterInfo {
+            name: "llvmpipe (LLVM 15.0.6, 256 bits)".into(),
+            driver: "llvmpipe".into(),
+            driver_info: String::new(),
+            device_type: "Cpu".into(),
+            api: "Vulkan".into(),
+        };
+        assert!(a.is_software());
+    }
+}

@@ -1,0 +1,76 @@
+//! Command-line front end. Only this module knows clap and the terminal.
+
+mod info;
+mod progress;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use deformnet::backend::{self, BackendKind};
+
+/// Single-image 3D reconstruction by template retrieval and free-form deformation.
+#[derive(Debug, Parser)]
+#[command(name = "deformnet", version, about)]
+pub struct Cli {
+    #[command(flatten)]
+    pub global: GlobalArgs,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// Options shared by every subcommand.
+#[derive(Debug, Clone, clap::Args)]
+pub struct GlobalArgs {
+    /// Compute backend.
+    #[arg(long, value_enum, default_value_t = BackendArg::Flex, global = true)]
+    pub backend: BackendArg,
+    /// wgpu adapter index, as listed by `deformnet info` (default: wgpu's preferred adapter).
+    #[arg(long, global = true)]
+    pub device: Option<usize>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum BackendArg {
+    /// burn-ndarray CPU backend (deprecated upstream; slow 3D convolutions).
+    Ndarray,
+    /// burn-flex, burn's pure-Rust CPU backend.
+    Flex,
+    /// wgpu (Vulkan and others).
+    Wgpu,
+}
+
+impl From<BackendArg> for BackendKind {
+    fn from(b: BackendArg) -> Self {
+        match b {
+            BackendArg::Ndarray => BackendKind::NdArray,
+            BackendArg::Flex => BackendKind::Flex,
+            BackendArg::Wgpu => BackendKind::Wgpu,
+        }
+    }
+}
+
+impl GlobalArgs {
+    pub fn device(&self) -> deformnet::Result<burn::tensor::Device> {
+        backend::device(self.backend.into(), self.device)
+    }
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Show the backends built in, the wgpu adapters found and the thread count.
+    Info(info::InfoArgs),
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Info(a) => info::run(&cli.global, a),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! Datasets: ShapeNet / 3D-R2N2 layouts, the procedural generator, the preprocessing cache and batches.
+
+mod category;
+
+pub use category::Category;

@@ -1,0 +1,45 @@
+//! Geometry on the CPU: point clouds, triangle meshes and what is computed from them.
+
+mod aabb;
+mod mesh;
+mod point_cloud;
+pub mod primitives;
+mod voxel_grid;
+
+pub use aabb::Aabb;
+pub use mesh::TriMesh;
+pub use point_cloud::PointCloud;
+pub use voxel_grid::VoxelGrid;
+
+/// A point or vector in 3D.
+pub type Vec3 = [f32; 3];
+
+pub(crate) fn check_finite(points: &[Vec3], what: &str) -> crate::Result<()> {
+    if let Some(i) = points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+        return Err(crate::Error::Geometry(format!(
+            "{what} {i} has a non-finite coordinate {:?}",
+            points[i]
+        )));
+    }
+    Ok(())
+}
+
+#[inline]
+pub(crate) fn sub(a: Vec3, b: Vec3) -> Vec3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
+pub(crate) fn cross(a: Vec3, b: Vec3) -> Vec3 {
+    [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
+}
+
+#[inline]
+pub(crate) fn dot(a: Vec3, b: Vec3) -> f32 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+pub(crate) fn norm(a: Vec3) -> f32 {
+    dot(a, a).sqrt()
+}

@@ -1,0 +1,1 @@
+//! Chamfer distance between point sets.

@@ -1,0 +1,1 @@
+//! Earth Mover's distance: exact assignment, approximate auction, differentiable loss.

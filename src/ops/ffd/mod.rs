@@ -1,0 +1,1 @@
+//! Trivariate Bernstein free-form deformation (Sederberg & Parry 1986).

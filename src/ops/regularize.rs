@@ -1,0 +1,1 @@
+//! Deformation regularizers on control-point offsets.
