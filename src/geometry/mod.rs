@@ -2,14 +2,20 @@
 
 mod aabb;
 mod mesh;
+mod normalize;
 mod point_cloud;
 pub mod primitives;
+mod sampling;
 mod voxel_grid;
+mod voxelize;
 
 pub use aabb::Aabb;
 pub use mesh::TriMesh;
+pub use normalize::{HEMISPHERE_RADIUS, Normalization, NormalizationKind};
 pub use point_cloud::PointCloud;
+pub use sampling::sample_surface;
 pub use voxel_grid::VoxelGrid;
+pub use voxelize::{BOUNDING_CUBE_MARGIN, MAX_VOXEL_RESOLUTION, voxelize, voxelize_in};
 
 /// A point or vector in 3D.
 pub type Vec3 = [f32; 3];
