@@ -65,7 +65,10 @@ pub(super) fn read_npy_real(path: &Path) -> Result<NpyArray<f32>> {
         .is_ok_and(|h| matches!(h.dtype(), DType::Plain(t) if t.type_char() == TypeChar::Float && t.size_field() == 8));
     let array = if is_f64 {
         let a = decode_npy::<f64>(&bytes).map_err(|m| Error::format(path, m))?;
-        NpyArray { shape: a.shape, data: a.data.into_iter().map(|v| v as f32).collect() }
+        NpyArray {
+            shape: a.shape,
+            data: a.data.into_iter().map(|v| v as f32).collect(),
+        }
     } else {
         decode_npy::<f32>(&bytes).map_err(|m| Error::format(path, format!("{m} (or float64)")))?
     };
@@ -79,7 +82,11 @@ pub(super) fn decode_npy<T: Element>(bytes: &[u8]) -> std::result::Result<NpyArr
     let dtype = header.dtype();
     let matches = matches!(&dtype, DType::Plain(t) if t.type_char() == T::TYPE_CHAR && t.size_field() == T::SIZE);
     if !matches {
-        return Err(format!("array has dtype {} but {} was expected", dtype.descr(), T::NAME));
+        return Err(format!(
+            "array has dtype {} but {} was expected",
+            dtype.descr(),
+            T::NAME
+        ));
     }
     let shape: Vec<usize> = header.shape().iter().map(|&d| d as usize).collect();
     let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
@@ -130,7 +137,10 @@ fn fortran_to_c<T: Copy>(data: &[T], shape: &[usize]) -> Vec<T> {
 pub(super) fn check_shape(op: &'static str, shape: &[usize], len: usize) -> Result<()> {
     let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
     if count != Some(len) {
-        return Err(Error::shape(op, format!("shape {shape:?} holds {count:?} values but {len} were given")));
+        return Err(Error::shape(
+            op,
+            format!("shape {shape:?} holds {count:?} values but {len} were given"),
+        ));
     }
     Ok(())
 }
@@ -145,8 +155,14 @@ pub fn write_npy_f32(path: impl AsRef<Path>, shape: &[usize], data: &[f32]) -> R
 pub(super) fn encode_f32(w: impl std::io::Write, shape: &[usize], data: &[f32]) -> std::io::Result<()> {
     let shape: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
     // Little-endian on every machine, like NumPy's default files.
-    let dtype = "<f4".parse::<npyz::TypeStr>().map_err(|e| std::io::Error::other(e.to_string()))?;
-    let mut writer = npyz::WriteOptions::<f32>::new().dtype(DType::Plain(dtype)).shape(&shape).writer(w).begin_nd()?;
+    let dtype = "<f4"
+        .parse::<npyz::TypeStr>()
+        .map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut writer = npyz::WriteOptions::<f32>::new()
+        .dtype(DType::Plain(dtype))
+        .shape(&shape)
+        .writer(w)
+        .begin_nd()?;
     writer.extend(data.iter().copied())?;
     writer.finish()
 }

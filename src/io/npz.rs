@@ -18,7 +18,8 @@ pub fn read_npz_f32(path: impl AsRef<Path>) -> Result<Vec<(String, NpyArray<f32>
     let path = path.as_ref();
     let bad = |m: String| Error::format(path, m);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
-    let mut npz = NpzArchive::new(std::io::BufReader::new(file)).map_err(|e| bad(format!("not a valid .npz (zip) file: {e}")))?;
+    let mut npz =
+        NpzArchive::new(std::io::BufReader::new(file)).map_err(|e| bad(format!("not a valid .npz (zip) file: {e}")))?;
     let zip = npz.zip_archive();
     let mut out = Vec::with_capacity(zip.len());
     for i in 0..zip.len() {
@@ -50,7 +51,9 @@ fn zip_error(path: &Path, e: ZipError) -> Error {
 pub fn write_npz_f32(path: impl AsRef<Path>, arrays: &[(&str, &[usize], &[f32])]) -> Result<()> {
     for (i, (name, shape, data)) in arrays.iter().enumerate() {
         if name.is_empty() || arrays[..i].iter().any(|(other, _, _)| other == name) {
-            return Err(Error::InvalidArgument(format!("npz array names must be non-empty and distinct, got `{name}`")));
+            return Err(Error::InvalidArgument(format!(
+                "npz array names must be non-empty and distinct, got `{name}`"
+            )));
         }
         check_shape("write_npz_f32", shape, data.len())?;
     }

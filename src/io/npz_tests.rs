@@ -3,15 +3,25 @@ use crate::io::test_util::{assert_format_err, assert_io_err, put};
 
 #[test]
 fn reads_reference_weights() {
-    let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata/net_init_weights.npz"));
+    let p = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../shared/refdata/net_init_weights.npz"
+    ));
     let arrays = read_npz_f32(p).unwrap();
-    let c1 = arrays.iter().find(|(k, _)| k == "img.c1.weight").expect("img.c1.weight");
+    let c1 = arrays
+        .iter()
+        .find(|(k, _)| k == "img.c1.weight")
+        .expect("img.c1.weight");
     assert_eq!(c1.1.shape, [32, 3, 3, 3]);
     assert!(arrays.iter().any(|(k, a)| k == "head.bias" && a.shape == [3]));
     // The README gives the parameter count of the reference network.
     let total: usize = arrays.iter().map(|(_, a)| a.data.len()).sum();
     assert_eq!(total, 3_681_987);
-    assert!(arrays.iter().all(|(_, a)| a.data.len() == a.shape.iter().product::<usize>()));
+    assert!(
+        arrays
+            .iter()
+            .all(|(_, a)| a.data.len() == a.shape.iter().product::<usize>())
+    );
 }
 
 #[test]
@@ -27,7 +37,10 @@ fn round_trip_keeps_names_order_and_bits() {
     for ((name, shape, data), (bn, ba)) in arrays.iter().zip(&back) {
         assert_eq!(name, bn);
         assert_eq!(*shape, &ba.shape[..]);
-        assert_eq!(data.iter().map(|v| v.to_bits()).collect::<Vec<_>>(), ba.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>());
+        assert_eq!(
+            data.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            ba.data.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
     }
 
     let dup: [(&str, &[usize], &[f32]); 2] = [("x", &[1], &[1.0]), ("x", &[1], &[2.0])];
@@ -47,7 +60,13 @@ fn bad_archives_are_format_errors() {
     let options = FileOptions::default().compression_method(CompressionMethod::Stored);
     {
         use npyz::WriterBuilder;
-        let mut w = npz.array::<f64>("weights", options).unwrap().default_dtype().shape(&[2]).begin_nd().unwrap();
+        let mut w = npz
+            .array::<f64>("weights", options)
+            .unwrap()
+            .default_dtype()
+            .shape(&[2])
+            .begin_nd()
+            .unwrap();
         w.extend([1.0f64, 2.0]).unwrap();
         w.finish().unwrap();
     }

@@ -31,7 +31,12 @@ pub struct FaceMaterials {
 impl FaceMaterials {
     /// The material name of triangle `face`, if it has one.
     pub fn name_of(&self, face: usize) -> Option<&str> {
-        self.per_face.get(face).copied().flatten().map(|i| self.names[i].as_str())
+        self.per_face
+            .get(face)
+            .copied()
+            .flatten()
+            .and_then(|i| self.names.get(i))
+            .map(String::as_str)
     }
 }
 
@@ -56,7 +61,9 @@ pub fn read_obj_with(path: impl AsRef<Path>, options: &ObjOptions) -> Result<Obj
     let scan = obj_scan::scan(&text, options.materials).map_err(|m| Error::format(path, m))?;
     let mesh = parse_with_tobj(&text, &scan).map_err(|m| Error::format(path, m))?;
     let mesh = mesh.map_err(|e| e.in_file(path))?;
-    let materials = scan.materials.map(|(names, per_face)| FaceMaterials { names, per_face });
+    let materials = scan
+        .materials
+        .map(|(names, per_face)| FaceMaterials { names, per_face });
     Ok(ObjContents { mesh, materials })
 }
 
@@ -74,7 +81,10 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
     let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
         .map_err(|e| obj_scan::explain(text, scan.vertex_count, e))?;
     let [model] = models.as_slice() else {
-        return Err(format!("expected the filtered file to give one object, tobj gave {}", models.len()));
+        return Err(format!(
+            "expected the filtered file to give one object, tobj gave {}",
+            models.len()
+        ));
     };
     let m = &model.mesh;
     if m.positions.len() != 3 * scan.vertex_count {
@@ -86,7 +96,11 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
     }
     let vertices: Vec<[f32; 3]> = m.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
     if let Some(i) = vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
-        return Err(format!("vertex {} (1-based, as `f` lines count) has a non-finite coordinate {:?}", i + 1, vertices[i]));
+        return Err(format!(
+            "vertex {} (1-based, as `f` lines count) has a non-finite coordinate {:?}",
+            i + 1,
+            vertices[i]
+        ));
     }
     let skip = 3 * scan.synthetic_triangles;
     let indices = m.indices.get(skip..).unwrap_or(&[]);
@@ -107,7 +121,12 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
 /// back to the same bits, so reading the file gives the mesh back exactly.
 pub fn write_obj(path: impl AsRef<Path>, mesh: &TriMesh) -> Result<()> {
     write_atomic(path, |w| {
-        writeln!(w, "# deformnet: {} vertices, {} triangles", mesh.vertices().len(), mesh.triangles().len())?;
+        writeln!(
+            w,
+            "# deformnet: {} vertices, {} triangles",
+            mesh.vertices().len(),
+            mesh.triangles().len()
+        )?;
         for v in mesh.vertices() {
             writeln!(w, "v {} {} {}", v[0], v[1], v[2])?;
         }

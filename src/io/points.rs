@@ -8,7 +8,10 @@ use crate::geometry::{PointCloud, TriMesh, Vec3};
 use crate::{Error, Result};
 
 fn extension(path: &Path) -> String {
-    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
+    path.extension()
+        .and_then(|e| e.to_str())
+        .unwrap_or("")
+        .to_ascii_lowercase()
 }
 
 fn unsupported(path: &Path, what: &str, supported: &str) -> Error {
@@ -16,7 +19,10 @@ fn unsupported(path: &Path, what: &str, supported: &str) -> Error {
         e if e.is_empty() => "no extension".to_string(),
         e => format!("extension `.{e}`"),
     };
-    Error::InvalidArgument(format!("{}: cannot tell a {what} file by {ext}; supported: {supported}", path.display()))
+    Error::InvalidArgument(format!(
+        "{}: cannot tell a {what} file by {ext}; supported: {supported}",
+        path.display()
+    ))
 }
 
 /// Reads a point cloud: `.ply` (vertices, normals if present) or `.npy` (`N x 3` points,
@@ -37,7 +43,10 @@ pub fn read_points(path: impl AsRef<Path>) -> Result<PointCloud> {
                 _ => {
                     return Err(Error::format(
                         path,
-                        format!("a point array must have shape N x 3 (or N x 6 with normals), found {:?}", a.shape),
+                        format!(
+                            "a point array must have shape N x 3 (or N x 6 with normals), found {:?}",
+                            a.shape
+                        ),
                     ));
                 }
             };
@@ -56,7 +65,12 @@ pub fn write_points(path: impl AsRef<Path>, cloud: &PointCloud) -> Result<()> {
         "npy" => match cloud.normals() {
             None => write_npy_f32(path, &[cloud.len(), 3], &cloud.to_flat()),
             Some(n) => {
-                let flat: Vec<f32> = cloud.points().iter().zip(n).flat_map(|(p, n)| p.iter().chain(n).copied()).collect();
+                let flat: Vec<f32> = cloud
+                    .points()
+                    .iter()
+                    .zip(n)
+                    .flat_map(|(p, n)| p.iter().chain(n).copied())
+                    .collect();
                 write_npy_f32(path, &[cloud.len(), 6], &flat)
             }
         },
@@ -104,7 +118,10 @@ mod tests {
     #[test]
     fn reads_reference_points_and_meshes() {
         // (1, 16384, 3) is not N x 3: the error says which shapes are accepted.
-        let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata/chamfer_16384_x.npy"));
+        let p = Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../shared/refdata/chamfer_16384_x.npy"
+        ));
         assert_format_err(read_points(p), p, &["N x 3", "[1, 16384, 3]"]);
         let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata/emd_1024_x.npy"));
         let cloud = read_points(p).unwrap();
@@ -123,11 +140,19 @@ mod tests {
     #[test]
     fn unknown_extensions_list_the_supported_ones() {
         let err = read_points("cloud.xyz").unwrap_err().to_string();
-        assert!(err.contains("cloud.xyz") && err.contains("`.xyz`") && err.contains(".ply, .npy"), "{err}");
+        assert!(
+            err.contains("cloud.xyz") && err.contains("`.xyz`") && err.contains(".ply, .npy"),
+            "{err}"
+        );
         let err = read_mesh("mesh").unwrap_err().to_string();
         assert!(err.contains("no extension") && err.contains(".obj, .ply"), "{err}");
         let cloud = PointCloud::new(vec![[0.0; 3]]).unwrap();
-        assert!(write_points("x.txt", &cloud).unwrap_err().to_string().contains(".ply, .npy"));
+        assert!(
+            write_points("x.txt", &cloud)
+                .unwrap_err()
+                .to_string()
+                .contains(".ply, .npy")
+        );
 
         let dir = tempfile::tempdir().unwrap();
         for name in ["m.obj", "m.ply", "p.npy"] {
