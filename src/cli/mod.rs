@@ -1,5 +1,7 @@
 //! Command-line front end. Only this module knows clap and the terminal.
 
+mod batch;
+mod geometry;
 mod info;
 mod progress;
 
@@ -59,12 +61,21 @@ impl GlobalArgs {
 pub enum Command {
     /// Show the backends built in, the wgpu adapters found and the thread count.
     Info(info::InfoArgs),
+    /// Sample points uniformly (by area) on a mesh's surface.
+    Sample(geometry::SampleArgs),
+    /// Voxelize a mesh into a solid occupancy grid (.binvox).
+    Voxelize(geometry::VoxelizeArgs),
+    /// Normalize a mesh or point cloud (unit diagonal, unit cube or evaluation hemisphere).
+    Normalize(geometry::NormalizeArgs),
 }
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Info(a) => info::run(&cli.global, a),
+        Command::Sample(a) => geometry::sample(&cli.global, a),
+        Command::Voxelize(a) => geometry::voxelize(&cli.global, a),
+        Command::Normalize(a) => geometry::normalize(&cli.global, a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
