@@ -1,12 +1,16 @@
 //! Geometry on the CPU: point clouds, triangle meshes and what is computed from them.
 
 mod aabb;
+mod ffd_lattice;
 mod mesh;
 mod point_cloud;
 pub mod primitives;
 mod voxel_grid;
 
 pub use aabb::Aabb;
+pub use ffd_lattice::{FfdLattice, MAX_FFD_DEGREE};
+#[cfg(test)]
+pub(crate) use ffd_lattice::naive::ffd as ffd_lattice_naive;
 pub use mesh::TriMesh;
 pub use point_cloud::PointCloud;
 pub use voxel_grid::VoxelGrid;
