@@ -65,6 +65,14 @@ pub fn bench(run: &dyn Fn(&str) -> bool) {
     }
 
     for kind in BackendKind::ALL {
+        let names = [
+            format!("ffd B16x1024 fwd+bwd, basis precomputed [{kind}]"),
+            format!("ffd 1x16384 fwd+bwd, basis precomputed [{kind}]"),
+            format!("ffd B16x1024 fwd+bwd, basis every call [{kind}]"),
+        ];
+        if !names.iter().any(|n| run(n)) {
+            continue;
+        }
         let device = match backend::autodiff_device(kind, None) {
             Ok(d) => d,
             Err(e) => {
@@ -72,16 +80,14 @@ pub fn bench(run: &dyn Fn(&str) -> bool) {
                 continue;
             }
         };
-        for (label, case) in [("B16x1024", &small), ("1x16384", &large)] {
-            let name = format!("ffd {label} fwd+bwd, basis precomputed [{kind}]");
-            if run(&name) {
+        for (name, case) in [(&names[0], &small), (&names[1], &large)] {
+            if run(name) {
                 let basis = case.basis(&device);
-                time_case(&name, 5, 200, 5.0, || case.fwd_bwd(&basis, &device));
+                time_case(name, 5, 200, 5.0, || case.fwd_bwd(&basis, &device));
             }
         }
-        let name = format!("ffd B16x1024 fwd+bwd, basis every call [{kind}]");
-        if run(&name) {
-            time_case(&name, 3, 100, 5.0, || small.fwd_bwd(&small.basis(&device), &device));
+        if run(&names[2]) {
+            time_case(&names[2], 3, 100, 5.0, || small.fwd_bwd(&small.basis(&device), &device));
         }
     }
 
