@@ -1,6 +1,7 @@
 //! Geometry on the CPU: point clouds, triangle meshes and what is computed from them.
 
 mod aabb;
+mod ffd_lattice;
 mod mesh;
 mod normalize;
 mod point_cloud;
@@ -10,6 +11,9 @@ mod voxel_grid;
 mod voxelize;
 
 pub use aabb::Aabb;
+pub use ffd_lattice::{FfdLattice, MAX_FFD_DEGREE};
+#[cfg(test)]
+pub(crate) use ffd_lattice::naive::ffd as ffd_lattice_naive;
 pub use mesh::TriMesh;
 pub use normalize::{HEMISPHERE_RADIUS, Normalization, NormalizationKind};
 pub use point_cloud::PointCloud;
