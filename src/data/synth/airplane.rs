@@ -150,6 +150,35 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         desc.push("winglets".into());
     }
 
+    // Tail proportions (drawn before the engines, which stay below the fin's top).
+    let tail = match kind {
+        Kind::Airliner => d.pick(&[(Tail::Conventional, 0.75), (Tail::T, 0.25)]),
+        Kind::Fighter => d.pick(&[(Tail::TwinFin, 0.6), (Tail::Conventional, 0.4)]),
+        Kind::Prop => d.pick(&[(Tail::Conventional, 0.6), (Tail::T, 0.2), (Tail::V, 0.2)]),
+        Kind::Bizjet => Tail::T,
+    };
+    let hf = lf * if kind == Kind::Fighter { d.range(0.08, 0.13) } else { d.range(0.1, 0.18) };
+    let cf = lf * d.range(0.12, 0.2);
+    let taper_f = d.range(0.3, 0.7);
+    let sweep_f = if kind == Kind::Prop { d.range(10.0, 35.0) } else { d.range(25.0, 50.0) };
+    let fin_le = x_tail + cf + 0.01;
+    let fin_y = tail_y(0.8) + 0.3 * rf;
+    let stab_span = span * if kind == Kind::Fighter { d.range(0.5, 0.7) } else { d.range(0.3, 0.45) };
+    let ch = lf * if kind == Kind::Fighter { d.range(0.12, 0.18) } else { d.range(0.07, 0.12) };
+    let stab_sweep = if kind == Kind::Prop { d.range(0.0, 10.0) } else { sweep + 5.0 };
+    let stab = |le: [f32; 2], z0: f32| Surface {
+        le0: le,
+        chord0: ch,
+        taper: 0.55,
+        sweep_deg: stab_sweep,
+        dihedral_deg: 3.0,
+        thickness: 0.1,
+        z0,
+        z1: 0.5 * stab_span,
+    };
+    // The lowest the tail reaches up (V and twin fins are canted by up to 45 degrees).
+    let tail_top = fin_y - 0.3 * rf + 0.7 * hf;
+
     // Engines.
     match kind {
         Kind::Airliner => {
@@ -181,7 +210,8 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let z = wing.z0 + 0.3 * (wing.z1 - wing.z0);
                 let (le, c) = wing.at(z);
                 let re = 0.6 * rf;
-                let y = le[1] - 0.3 * re;
+                let y = le[1] - if high_wing { 0.8 } else { 0.3 } * re; // hung under a high wing
+                let prop_r = prop_r.min(0.9 * (tail_top - y));
                 let front = le[0] + 0.35 * c;
                 a.add_pair(rod([front - 1.1 * c, y, z], [front, y, z], 0.6 * re, re, 12));
                 a.add_pair(rod([front, y, z], [front + 0.5 * re, y, z], 0.7 * re, 0.15 * re, 12));
@@ -195,6 +225,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                     0.06 * rf,
                     12,
                 ));
+                let prop_r = prop_r.min(0.9 * tail_top);
                 a.add(cuboid([x_nose + 0.015, 0.0, 0.0], [0.006, prop_r, 0.02]));
                 desc.push("nose propeller".into());
             }
@@ -207,31 +238,6 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     }
 
     // Tail.
-    let tail = match kind {
-        Kind::Airliner => d.pick(&[(Tail::Conventional, 0.75), (Tail::T, 0.25)]),
-        Kind::Fighter => d.pick(&[(Tail::TwinFin, 0.6), (Tail::Conventional, 0.4)]),
-        Kind::Prop => d.pick(&[(Tail::Conventional, 0.6), (Tail::T, 0.2), (Tail::V, 0.2)]),
-        Kind::Bizjet => Tail::T,
-    };
-    let hf = lf * if kind == Kind::Fighter { d.range(0.08, 0.13) } else { d.range(0.1, 0.18) };
-    let cf = lf * d.range(0.12, 0.2);
-    let taper_f = d.range(0.3, 0.7);
-    let sweep_f = if kind == Kind::Prop { d.range(10.0, 35.0) } else { d.range(25.0, 50.0) };
-    let fin_le = x_tail + cf + 0.01;
-    let fin_y = tail_y(0.8) + 0.3 * rf;
-    let stab_span = span * if kind == Kind::Fighter { d.range(0.5, 0.7) } else { d.range(0.3, 0.45) };
-    let ch = lf * if kind == Kind::Fighter { d.range(0.12, 0.18) } else { d.range(0.07, 0.12) };
-    let stab_sweep = if kind == Kind::Prop { d.range(0.0, 10.0) } else { sweep + 5.0 };
-    let stab = |le: [f32; 2], z0: f32| Surface {
-        le0: le,
-        chord0: ch,
-        taper: 0.55,
-        sweep_deg: stab_sweep,
-        dihedral_deg: 3.0,
-        thickness: 0.1,
-        z0,
-        z1: 0.5 * stab_span,
-    };
     let tail_x = x_tail + ch + 0.02;
     match tail {
         Tail::Conventional => {
@@ -260,7 +266,15 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             a.add_pair(rotate_x(&one, cant.to_radians(), [0.0, fin_y - 0.3 * rf, 0.0]));
         }
     }
-    desc.push(format!("{tail:?} tail").to_lowercase());
+    desc.push(
+        match tail {
+            Tail::Conventional => "conventional tail",
+            Tail::T => "T-tail",
+            Tail::TwinFin => "twin fins",
+            Tail::V => "V-tail",
+        }
+        .into(),
+    );
     let palette: &[[u8; 3]] = match kind {
         Kind::Fighter => &[[120, 125, 130], [95, 105, 85], [150, 155, 160]],
         Kind::Prop => &[[235, 235, 230], [220, 190, 60], [190, 40, 35], [60, 90, 160]],

@@ -19,7 +19,7 @@ mod views;
 #[cfg(test)]
 mod tests;
 
-pub use views::sample_views;
+pub use views::{AZIMUTH_RANGE, DISTANCE_RATIO_RANGE, ELEVATION_RANGE, sample_views};
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

@@ -122,7 +122,8 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         let ah = match arm {
             Arm::Slim => d.range(0.1, 0.3),
             _ => d.range(0.05, 0.32),
-        };
+        }
+        .min(0.8 * bh); // arms stay below the back
         let z = 0.5 * wi + 0.5 * aw;
         let (xa0, xa1) = (-0.5 * depth, 0.5 * depth + d.range(0.0, 0.04));
         let top = ys + ah;

@@ -101,7 +101,7 @@ fn generation_is_deterministic_per_seed() {
 #[test]
 fn every_mesh_is_valid_normalised_closed_and_symmetric() {
     for c in Category::ALL {
-        for seed in 0..24 {
+        for seed in 0..64 {
             let s = generate(c, seed).unwrap();
             let m = &s.mesh;
             let what = format!("{c} seed {seed} ({})", s.description);
@@ -130,7 +130,7 @@ fn every_mesh_is_valid_normalised_closed_and_symmetric() {
 
 #[test]
 fn shapes_face_front_with_up_y() {
-    for seed in 0..24 {
+    for seed in 0..64 {
         for c in [Category::Chair, Category::Sofa, Category::Airplane] {
             // The highest point (chair and sofa backs, the airplane's fin) is at the rear.
             let m = generate(c, seed).unwrap().mesh;
@@ -189,7 +189,7 @@ fn sampled_views_follow_r2n2_ranges() {
     for v in &views {
         assert!((0.0..360.0).contains(&v.azimuth_deg), "{v:?}");
         assert!((25.0..30.0).contains(&v.elevation_deg), "{v:?}");
-        assert!((0.65 * 1.75..0.95 * 1.75).contains(&v.distance), "{v:?}");
+        assert!((0.69 * 1.75..0.95 * 1.75).contains(&v.distance), "{v:?}");
         assert_eq!((v.inplane_deg, v.fov_deg), (0.0, R2N2_FOV_DEG));
     }
     // Spread over the whole ranges (each quarter of the azimuth circle is used).
@@ -197,13 +197,19 @@ fn sampled_views_follow_r2n2_ranges() {
         assert!(views.iter().any(|v| (v.azimuth_deg / 90.0) as usize == q));
     }
     assert!(sample_views(1, 0).is_empty());
+    // Closed form: at the nearest distance, a sphere of radius 0.5 (the bounding sphere of
+    // any unit-diagonal object) at the origin projects to a disc of radius
+    // f r / sqrt(d^2 - r^2) pixels, f = (137 / 2) / tan(fov / 2): inside the half frame.
+    let d = (DISTANCE_RATIO_RANGE.0 * 1.75) as f64;
+    let f = 68.5 / (0.5 * (R2N2_FOV_DEG as f64).to_radians()).tan();
+    assert!(f * 0.5 / (d * d - 0.25).sqrt() < 68.5);
 }
 
 #[test]
 fn objects_fit_in_the_frame_of_every_sampled_view() {
     let size = R2N2_IMAGE_SIZE as f32;
     for c in Category::ALL {
-        for seed in 0..6 {
+        for seed in 0..16 {
             let m = generate(c, seed).unwrap().mesh;
             for v in sample_views(seed, 8) {
                 let cam = Camera::from_view(&v, R2N2_IMAGE_SIZE, R2N2_IMAGE_SIZE).unwrap();
