@@ -1,0 +1,226 @@
+//! Exact EMD: sparse assignment on nearest-neighbour candidates, certified over all pairs.
+
+use super::assignment::{Assignment, check_clouds, scale};
+use super::graph::{ColumnIds, Graph, cost};
+use super::lap::{NONE, SparseLap};
+use super::tree::ColumnTree;
+use crate::{Error, Result};
+use crate::geometry::Vec3;
+
+/// Candidates per point of `x` (its nearest points of `y`) and per point of `y`.
+/// The certificate adds whatever these miss; more only costs time.
+const NEIGHBOURS: usize = 16;
+const REVERSE_NEIGHBOURS: usize = 4;
+/// Augmenting row reduction passes (Jonker-Volgenant use two).
+const ROW_REDUCTION_PASSES: usize = 2;
+/// Reduced costs down to `-TOL * scale` count as zero: f64 rounding in the potentials.
+/// The optimality gap is then at most `n * TOL * scale`.
+const TOL: f64 = 1e-10;
+/// Certificate rounds before settling for a bound. Random clouds need about four; the cap
+/// only guards against rounding keeping a violation alive.
+const MAX_ROUNDS: usize = 64;
+
+/// The exact Earth Mover's assignment between equal-size clouds: the permutation `m`
+/// minimising `sum_i |x[i] - y[m[i]]|` (Euclidean distance, not squared; costs in f64).
+///
+/// Solves the assignment on a sparse candidate graph (the 16 nearest `y` of each `x` and the 4
+/// nearest `x` of each `y`, from k-d trees) with Jonker-Volgenant initialisation and Dijkstra
+/// shortest augmenting paths, then certifies optimality with the dual over *all* `n * n`
+/// pairs (pruned by a k-d tree); pairs that violate it join the graph and their rows are
+/// solved again, until none is left. The result is optimal up to
+/// [`Assignment::gap_bound`] (`n * 1e-10 *` the clouds' extent). Where costs tie, any
+/// optimal permutation may come back.
+///
+/// Errors: empty clouds, unequal sizes, non-finite coordinates.
+pub fn emd_exact(x: &[Vec3], y: &[Vec3]) -> Result<Assignment> {
+    check_clouds("emd_exact", x, y)?;
+    let n = x.len();
+    let extent = scale(x, y);
+    if n == 1 || extent == 0.0 {
+        return Ok(Assignment::from_matching(x, y, (0..n).collect(), 0.0));
+    }
+    let tree = ColumnTree::new(y);
+    let (mut g, _) = Graph::nearest(x, y, &tree, ColumnIds::Original, NEIGHBOURS, REVERSE_NEIGHBOURS);
+    let mut lap = SparseLap::new(n);
+    let mut free = lap.init(&g);
+    for _ in 0..ROW_REDUCTION_PASSES {
+        lap.row_reduction(&g, &mut free, 4 * n);
+    }
+    let tol = TOL * extent;
+    let mut gap_bound = n as f64 * tol;
+    for round in 0.. {
+        for &i in &free {
+            let i = i as usize;
+            if lap.augment(&g, i).is_err() {
+                // The graph holds no path from this row to a free column; a complete row
+                // reaches every free column directly.
+                g.densify_row(i, x, y);
+                lap.augment(&g, i).map_err(|_| {
+                    Error::shape("emd_exact", "internal error: a complete row found no free column")
+                })?;
+            }
+        }
+        // Tight by construction on the matching, so only the other pairs need checking.
+        for i in 0..n {
+            let j = lap.row_match[i] as usize;
+            lap.u[i] = cost(&x[i], &y[j]) - lap.v[j];
+        }
+        let violations = tree.violations(x, y, &lap.u, &lap.v, tol);
+        if violations.is_empty() {
+            break;
+        }
+        if round == MAX_ROUNDS {
+            // Lowering each row's potential by its worst violation makes the dual feasible
+            // over all pairs; the gap grows by what that costs.
+            let mut worst = vec![0.0f64; n];
+            for &(i, j, c) in &violations {
+                let r = c - lap.u[i as usize] - lap.v[j as usize];
+                worst[i as usize] = worst[i as usize].max(-r);
+            }
+            gap_bound += worst.iter().sum::<f64>();
+            break;
+        }
+        free.clear();
+        for &(i, _, _) in &violations {
+            if lap.row_match[i as usize] != NONE {
+                lap.unassign(i as usize);
+                free.push(i);
+            }
+        }
+        g.add(violations);
+    }
+    let matching = lap.row_match.iter().map(|&j| j as usize).collect();
+    Ok(Assignment::from_matching(x, y, matching, gap_bound))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::reference::*;
+    use super::*;
+
+    /// The refdata cases (SciPy's linear_sum_assignment): same optimal sum, and the same
+    /// assignment except where a tie would allow another optimal one.
+    fn check_refdata(n: usize, sum_ref: f64) {
+        let x = ref_points(&format!("emd_{n}_x.npy"));
+        let y = ref_points(&format!("emd_{n}_y.npy"));
+        let reference: Vec<usize> = ref_i64(&format!("emd_{n}_assignment.npy")).iter().map(|&j| j as usize).collect();
+        assert!(is_permutation(&reference));
+        let a = emd_exact(&x, &y).unwrap();
+        assert!(is_permutation(&a.matching), "{n}: not a permutation");
+        assert!((a.total_cost - sum_ref).abs() <= 1e-6 * sum_ref, "{n}: sum {} vs reference {sum_ref}", a.total_cost);
+        assert!((a.mean_cost() - sum_ref / n as f64).abs() <= 1e-6 * sum_ref / n as f64);
+        let ours = matching_cost(&x, &y, &a.matching);
+        let theirs = matching_cost(&x, &y, &reference);
+        assert!((ours - theirs).abs() <= 1e-9 * theirs, "{n}: {ours} vs {theirs}");
+        // Rows may differ from SciPy's only through a tie: both matchings cost the same.
+        let differing = (0..n).filter(|&i| a.matching[i] != reference[i]).count();
+        eprintln!("emd_{n}: sum {} (reference {sum_ref}), {differing} rows differ from SciPy", a.total_cost);
+        assert!(a.gap_bound < 1e-6, "{n}: gap bound {}", a.gap_bound);
+    }
+
+    #[test]
+    fn refdata_1024() {
+        check_refdata(REF_SUMS[0].0, REF_SUMS[0].1);
+    }
+
+    #[test]
+    fn refdata_2048() {
+        check_refdata(REF_SUMS[1].0, REF_SUMS[1].1);
+    }
+
+    #[test]
+    fn refdata_4096() {
+        let t = std::time::Instant::now();
+        check_refdata(REF_SUMS[2].0, REF_SUMS[2].1);
+        eprintln!("emd_exact 4096 in the test profile: {:.2} s", t.elapsed().as_secs_f64());
+    }
+
+    #[test]
+    fn brute_force_small() {
+        for n in 1..=8 {
+            for seed in 0..4 {
+                let x = random_cloud(n, 100 + seed);
+                let y = random_cloud(n, 200 + seed);
+                let a = emd_exact(&x, &y).unwrap();
+                assert!(is_permutation(&a.matching));
+                let best = brute_force(&x, &y);
+                assert!((a.total_cost - best).abs() <= 1e-12, "n={n} seed={seed}: {} vs {best}", a.total_cost);
+            }
+        }
+    }
+
+    #[test]
+    fn hungarian_random() {
+        for (k, n) in [50, 77, 120, 200].into_iter().enumerate() {
+            let x = random_cloud(n, 10 + k as u64);
+            let y = random_cloud(n, 20 + k as u64);
+            let a = emd_exact(&x, &y).unwrap();
+            let (_, best) = hungarian(&x, &y);
+            assert!(is_permutation(&a.matching));
+            assert!((a.total_cost - best).abs() <= 1e-9 * best, "n={n}: {} vs {best}", a.total_cost);
+        }
+    }
+
+    #[test]
+    fn hungarian_ties_and_duplicates() {
+        // Coarse grids: many equal costs and coincident points.
+        for (n, seed) in [(60, 1), (150, 2)] {
+            let x = grid_cloud(n, seed);
+            let y = grid_cloud(n, seed + 10);
+            let a = emd_exact(&x, &y).unwrap();
+            let (_, best) = hungarian(&x, &y);
+            assert!(is_permutation(&a.matching));
+            assert!((a.total_cost - best).abs() <= 1e-9 * best.max(1.0), "grid n={n}: {} vs {best}", a.total_cost);
+        }
+        // y repeats a few points of x many times.
+        let x = random_cloud(100, 5);
+        let y: Vec<Vec3> = (0..100).map(|i| x[i % 7]).collect();
+        let a = emd_exact(&x, &y).unwrap();
+        let (_, best) = hungarian(&x, &y);
+        assert!((a.total_cost - best).abs() <= 1e-9 * best, "{} vs {best}", a.total_cost);
+        // Identical clouds cost nothing.
+        let a = emd_exact(&x, &x).unwrap();
+        assert!(a.total_cost.abs() < 1e-12);
+    }
+
+    #[test]
+    fn hungarian_far_clusters() {
+        // Half of y sits in a small far ball: nearest neighbours are useless for it, so the
+        // certificate has to bring in the long edges.
+        let x = random_cloud(120, 31);
+        let mut y = random_cloud(120, 32);
+        for p in y.iter_mut().take(60) {
+            *p = [5.0 + 0.1 * p[0], 0.1 * p[1], 0.1 * p[2]];
+        }
+        let a = emd_exact(&x, &y).unwrap();
+        let (_, best) = hungarian(&x, &y);
+        assert!(is_permutation(&a.matching));
+        assert!((a.total_cost - best).abs() <= 1e-9 * best, "{} vs {best}", a.total_cost);
+    }
+
+    #[test]
+    fn all_points_equal() {
+        let x = vec![[0.5f32, 0.5, 0.5]; 40];
+        let a = emd_exact(&x, &x).unwrap();
+        assert!(is_permutation(&a.matching));
+        assert_eq!(a.total_cost, 0.0);
+    }
+
+    #[test]
+    fn bad_input() {
+        let x = random_cloud(5, 1);
+        let y = random_cloud(6, 2);
+        let e = emd_exact(&x, &y).unwrap_err().to_string();
+        assert!(e.contains("equal size") && e.contains('5') && e.contains('6'), "{e}");
+        let e = emd_exact(&[], &[]).unwrap_err().to_string();
+        assert!(e.contains("empty"), "{e}");
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            let mut z = y[..5].to_vec();
+            z[3][1] = bad;
+            let e = emd_exact(&x, &z).unwrap_err().to_string();
+            assert!(e.contains("non-finite") && e.contains('3'), "{e}");
+            let e = emd_exact(&z, &x).unwrap_err().to_string();
+            assert!(e.contains("non-finite"), "{e}");
+        }
+    }
+}
