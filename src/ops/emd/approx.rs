@@ -44,21 +44,25 @@ impl Default for AuctionOptions {
 }
 
 impl AuctionOptions {
+    /// Sets [`relative_gap`](Self::relative_gap).
     pub fn with_relative_gap(mut self, relative_gap: f64) -> Self {
         self.relative_gap = relative_gap;
         self
     }
 
+    /// Sets [`final_epsilon`](Self::final_epsilon).
     pub fn with_final_epsilon(mut self, final_epsilon: Option<f64>) -> Self {
         self.final_epsilon = final_epsilon;
         self
     }
 
+    /// Sets [`neighbours`](Self::neighbours).
     pub fn with_neighbours(mut self, neighbours: usize) -> Self {
         self.neighbours = neighbours;
         self
     }
 
+    /// Sets [`epsilon_factor`](Self::epsilon_factor).
     pub fn with_epsilon_factor(mut self, epsilon_factor: f64) -> Self {
         self.epsilon_factor = epsilon_factor;
         self
