@@ -1,6 +1,7 @@
 //! Command-line front end. Only this module knows clap and the terminal.
 
 mod batch;
+mod distance;
 mod geometry;
 mod info;
 mod progress;
@@ -67,6 +68,8 @@ pub enum Command {
     Voxelize(geometry::VoxelizeArgs),
     /// Normalize a mesh or point cloud (unit diagonal, unit cube or evaluation hemisphere).
     Normalize(geometry::NormalizeArgs),
+    /// A point-set metric (Chamfer, EMD, approximate EMD, F-score) between two point files, as JSON.
+    Distance(distance::DistanceArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Sample(a) => geometry::sample(&cli.global, a),
         Command::Voxelize(a) => geometry::voxelize(&cli.global, a),
         Command::Normalize(a) => geometry::normalize(&cli.global, a),
+        Command::Distance(a) => distance::run(&cli.global, a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
