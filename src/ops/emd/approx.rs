@@ -1,8 +1,8 @@
 //! Approximate EMD for training: the epsilon-scaling auction with a guaranteed bound.
 
 use super::assignment::{Assignment, check_clouds, scale};
-use super::auction::{Auction, Stop};
-use super::graph::{ColumnIds, Graph};
+use super::auction::{Auction, AuctionOutcome, Stop};
+use super::graph::Graph;
 use super::tree::ColumnTree;
 use crate::geometry::Vec3;
 use crate::{Error, Result};
@@ -114,26 +114,50 @@ pub fn emd_approx(x: &[Vec3], y: &[Vec3], options: &AuctionOptions) -> Result<As
     check_clouds("emd_approx", x, y)?;
     options.check()?;
     let n = x.len();
-    let extent = scale(x, y);
-    if n == 1 || extent == 0.0 {
+    if n == 1 || scale(x, y) == 0.0 {
         return Ok(Assignment::from_matching(x, y, (0..n).collect(), 0.0));
     }
-    // The auction numbers columns by their position in the tree.
-    let tree = ColumnTree::new(y);
-    let (g, radius) = Graph::nearest(x, y, &tree, ColumnIds::TreePosition, options.neighbours, REVERSE_NEIGHBOURS);
-    let nearest_sum: f64 = (0..n).map(|i| g.row(i).1.iter().copied().fold(f64::INFINITY, f64::min)).sum();
-    let floor = MIN_EPSILON * extent;
-    let stop = match options.final_epsilon {
-        Some(e) => Stop::Epsilon(e.max(floor)),
-        None => Stop::Relative { gap: options.relative_gap, lower: nearest_sum },
-    };
-    let start = (nearest_sum / n as f64).max(START_EPSILON * extent);
-    let outcome = Auction::new(x, &tree, &g, &radius).run(start, options.epsilon_factor, floor, stop);
-    let matching = outcome.matching.iter().map(|&k| tree.order[k as usize] as usize).collect();
+    let prepared = Prepared::new(x, y, options.neighbours);
+    let (_, outcome) = prepared.auction(x, options);
+    let matching = outcome.matching.iter().map(|&k| prepared.tree.order[k as usize] as usize).collect();
     let mut a = Assignment::from_matching(x, y, matching, outcome.gap_bound);
     // Same pairs, summed in another order: keep the bound consistent with this total.
     a.gap_bound += (a.total_cost - outcome.total_cost).abs();
     Ok(a)
+}
+
+/// What the auction works on: the column tree and the candidates, columns numbered by tree
+/// position. Shared with the exact solver, which starts from the auction's prices.
+pub(crate) struct Prepared {
+    pub(crate) tree: ColumnTree,
+    graph: Graph,
+    radius: Vec<f64>,
+    nearest_sum: f64,
+    extent: f64,
+}
+
+impl Prepared {
+    pub(crate) fn new(x: &[Vec3], y: &[Vec3], neighbours: usize) -> Self {
+        let tree = ColumnTree::new(y);
+        let (graph, radius) = Graph::nearest(x, &tree, neighbours, REVERSE_NEIGHBOURS);
+        let nearest_sum = (0..x.len()).map(|i| graph.row(i).1.iter().copied().fold(f64::INFINITY, f64::min)).sum();
+        Prepared { tree, graph, radius, nearest_sum, extent: scale(x, y) }
+    }
+
+    /// Runs the auction as `options` say; the auction itself comes back for its prices and
+    /// candidates.
+    pub(crate) fn auction<'a>(&'a self, x: &'a [Vec3], options: &AuctionOptions) -> (Auction<'a>, AuctionOutcome) {
+        let n = x.len() as f64;
+        let floor = MIN_EPSILON * self.extent;
+        let stop = match options.final_epsilon {
+            Some(e) => Stop::Epsilon(e.max(floor)),
+            None => Stop::Relative { gap: options.relative_gap, lower: self.nearest_sum },
+        };
+        let start = (self.nearest_sum / n).max(START_EPSILON * self.extent);
+        let mut auction = Auction::new(x, &self.tree, &self.graph, &self.radius);
+        let outcome = auction.run(start, options.epsilon_factor, floor, stop);
+        (auction, outcome)
+    }
 }
 
 #[cfg(test)]

@@ -20,6 +20,10 @@ use super::lap::NONE;
 use super::tree::{ColumnTree, NO_CHILD, box_dist2};
 use crate::geometry::Vec3;
 
+/// Tree nodes a search may open before it scans all columns instead: where the transport is
+/// not local the prices vary along with the distances, the tree's bounds prune little and
+/// a plain scan is cheaper.
+const SEARCH_NODES: usize = 96;
 /// Outside columns learned per search.
 const LEARN: usize = 4;
 /// Room per row for learned columns.
@@ -77,6 +81,16 @@ impl Candidates {
         (&self.cols[r.clone()], &self.costs[r])
     }
 
+    /// Removes the candidate at position `at` of row `i`; returns its cost.
+    fn remove(&mut self, i: usize, at: usize) -> f64 {
+        let (base, len) = (i * self.stride, self.len[i] as usize);
+        let c = self.costs[base + at];
+        self.cols.copy_within(base + at + 1..base + len, base + at);
+        self.costs.copy_within(base + at + 1..base + len, base + at);
+        self.len[i] -= 1;
+        c
+    }
+
     /// Inserts column `j` (not present) keeping the row sorted; false when the row is full.
     fn insert(&mut self, i: usize, j: u32, c: f64) -> bool {
         let len = self.len[i] as usize;
@@ -98,7 +112,8 @@ pub(crate) struct Auction<'a> {
     x: &'a [Vec3],
     tree: &'a ColumnTree,
     g: Candidates,
-    radius: &'a [f64],
+    /// Per row, a lower bound of the cost of every non-candidate column.
+    radius: Vec<f64>,
     prices: Vec<f64>,
     min_price: Vec<f64>,
     row_match: Vec<u32>,
@@ -108,18 +123,20 @@ pub(crate) struct Auction<'a> {
     outside: Vec<f64>,
     /// Whether bids look beyond the candidates.
     global: bool,
+    /// Column coordinates by axis, in tree order, for the scans.
+    columns: [Vec<f64>; 3],
     bids: usize,
 }
 
 impl<'a> Auction<'a> {
     /// `g` and `radius` must be built against the columns in tree order.
-    pub(crate) fn new(x: &'a [Vec3], tree: &'a ColumnTree, g: &Graph, radius: &'a [f64]) -> Self {
+    pub(crate) fn new(x: &'a [Vec3], tree: &'a ColumnTree, g: &Graph, radius: &[f64]) -> Self {
         let n = x.len();
         Auction {
             x,
             tree,
             g: Candidates::new(g, EXTRA),
-            radius,
+            radius: radius.to_vec(),
             prices: vec![0.0; n],
             min_price: vec![0.0; tree.nodes.len()],
             row_match: vec![NONE; n],
@@ -128,13 +145,14 @@ impl<'a> Auction<'a> {
             // All prices start at 0 and non-candidates are at least radius away.
             outside: radius.iter().map(|r| -r).collect(),
             global: true,
+            columns: [0, 1, 2].map(|a| tree.pos.iter().map(|q| q[a]).collect()),
             bids: 0,
         }
     }
 
     /// Phases from `eps0`, dividing epsilon by `factor` (never below `floor > 0`), until
     /// `stop` is met. A phase bids over all columns once `n epsilon` is within the target.
-    pub(crate) fn run(mut self, eps0: f64, factor: f64, floor: f64, stop: Stop) -> AuctionOutcome {
+    pub(crate) fn run(&mut self, eps0: f64, factor: f64, floor: f64, stop: Stop) -> AuctionOutcome {
         let n = self.x.len();
         let nf = n as f64;
         let mut eps = eps0.max(floor);
@@ -175,7 +193,7 @@ impl<'a> Auction<'a> {
             };
             if let Some((total, bound)) = certified {
                 return AuctionOutcome {
-                    matching: self.row_match,
+                    matching: self.row_match.clone(),
                     total_cost: total,
                     gap_bound: eps_gap.min((total - bound).max(0.0)),
                 };
@@ -189,6 +207,26 @@ impl<'a> Auction<'a> {
         }
     }
 
+    /// The prices, by tree position.
+    pub(crate) fn prices(&self) -> &[f64] {
+        &self.prices
+    }
+
+    /// The candidates as they are now (the nearest neighbours and the columns learned).
+    pub(crate) fn candidates(&self) -> Graph {
+        let n = self.x.len();
+        let mut start = Vec::with_capacity(n + 1);
+        start.push(0);
+        let (mut cols, mut costs) = (Vec::new(), Vec::new());
+        for i in 0..n {
+            let (c, k) = self.g.row(i);
+            cols.extend_from_slice(c);
+            costs.extend_from_slice(k);
+            start.push(cols.len());
+        }
+        Graph::from_parts(start, cols, costs)
+    }
+
     /// One phase from an empty assignment; false if it gave up after `max_bids`.
     fn phase(&mut self, eps: f64, global: bool, max_bids: usize, queue: &mut Vec<u32>) -> bool {
         self.row_match.fill(NONE);
@@ -199,7 +237,7 @@ impl<'a> Auction<'a> {
         if global {
             // Outside columns are at least `radius` away and cost at least the lowest price.
             let p_min = self.min_price[0];
-            for (o, r) in self.outside.iter_mut().zip(self.radius) {
+            for (o, r) in self.outside.iter_mut().zip(&self.radius) {
                 *o = o.min(-r - p_min);
             }
         }
@@ -226,7 +264,7 @@ impl<'a> Auction<'a> {
         // Bounds found at the higher prices no longer hold: start again from the radius.
         self.rebuild_min_price();
         let p_min = self.min_price[0];
-        for (o, r) in self.outside.iter_mut().zip(self.radius) {
+        for (o, r) in self.outside.iter_mut().zip(&self.radius) {
             *o = -r - p_min;
         }
         true
@@ -252,7 +290,8 @@ impl<'a> Auction<'a> {
         let (w1, j1, w2) = self.best_two(i);
         let w2 = if w2.is_finite() { w2 } else { w1 }; // a single column
         let j1 = j1 as usize;
-        self.raise_price(j1, self.prices[j1] + (w1 - w2) + eps);
+        // w1 >= w2 by construction; the max only guards prices against ever falling.
+        self.raise_price(j1, self.prices[j1] + (w1 - w2).max(0.0) + eps);
         let old = self.col_match[j1];
         if old != NONE {
             self.row_match[old as usize] = NONE;
@@ -291,18 +330,28 @@ impl<'a> Auction<'a> {
             return (w1, j1, o);
         }
         // Search the outside; the best outside columns join the candidates while there is room.
-        let found = self.best_outside(i);
+        let found = match self.best_outside(i, SEARCH_NODES) {
+            Ok(found) => found,
+            // The bounds prune little here: scan every column from what was found so far
+            // (a hair below, so that rounding cannot drop those columns).
+            Err(partial) => {
+                let f = partial[LEARN].0;
+                self.scan_outside(i, f - 1e-9 * (1.0 + f.abs()))
+            }
+        };
         let mut learned = 0;
+        let mut evicted = f64::NEG_INFINITY;
         while learned < LEARN && found[learned].1 != NONE {
             let (w, j) = found[learned];
-            if !self.g.insert(i, j, -w - self.prices[j as usize]) {
-                break;
+            match self.learn(i, j, w) {
+                Some(e) => evicted = evicted.max(e),
+                None => break,
             }
             learned += 1;
         }
-        // Outside columns left: the best is found[learned]; all others are at most the
-        // next entry (or the last, which bounds everything not listed).
-        self.outside[i] = found[learned].0;
+        // Outside columns left: the best is found[learned] or an evicted one; all others
+        // are at most the next entry (or the last, which bounds everything not listed).
+        self.outside[i] = found[learned].0.max(evicted);
         let next = found[(learned + 1).min(LEARN)].0;
         let (cols, costs) = self.g.row(i);
         let (mut w1, mut w2, mut j1) = (f64::NEG_INFINITY, f64::NEG_INFINITY, NONE);
@@ -317,12 +366,67 @@ impl<'a> Auction<'a> {
             }
         }
         let (o, jo) = found[learned];
-        if o > w1 { (o, jo, w1.max(next)) } else { (w1, j1, w2.max(o)) }
+        let next = next.max(evicted);
+        // An outside column beats every candidate only when the row is full (else it was
+        // learned); `o` then names a column: the scans list every column at their bound.
+        if o > w1 && jo != NONE { (o, jo, w1.max(next)) } else { (w1, j1, w2.max(o).max(evicted)) }
+    }
+
+    /// Makes column `j` (value `w`) a candidate of row `i`. A full row drops its candidate
+    /// of lowest value for it, unless `j` is lower still (then `None`). Returns the dropped
+    /// value (or -inf): it is an outside column from now on, and if it was one of the
+    /// nearest the radius shrinks to keep bounding the outside.
+    fn learn(&mut self, i: usize, j: u32, w: f64) -> Option<f64> {
+        let c = -w - self.prices[j as usize];
+        if self.g.insert(i, j, c) {
+            return Some(f64::NEG_INFINITY);
+        }
+        let (cols, costs) = self.g.row(i);
+        let (worst, w_worst) = cols
+            .iter()
+            .zip(costs)
+            .map(|(&k, &ck)| -ck - self.prices[k as usize])
+            .enumerate()
+            .fold((0, f64::INFINITY), |a, (at, v)| if v < a.1 { (at, v) } else { a });
+        if w_worst >= w {
+            return None;
+        }
+        let c_worst = self.g.remove(i, worst);
+        self.radius[i] = self.radius[i].min(c_worst);
+        self.g.insert(i, j, c);
+        Some(w_worst)
     }
 
     /// The `LEARN + 1` best values (with their columns) among row `i`'s non-candidate
-    /// columns, best first, by branch and bound on the tree.
-    fn best_outside(&mut self, i: usize) -> [(f64, u32); LEARN + 1] {
+    /// columns at or above `floor`, best first, by a scan of all columns; unfilled entries
+    /// hold `floor` and no column, so the last entry always bounds every column not listed.
+    fn scan_outside(&self, i: usize, floor: f64) -> [(f64, u32); LEARN + 1] {
+        let cols = self.g.row(i).0;
+        let p = self.x[i].map(|c| c as f64);
+        let [xs, ys, zs] = &self.columns;
+        let mut top = [(floor, NONE); LEARN + 1];
+        for (j, (((&qx, &qy), &qz), &pj)) in xs.iter().zip(ys).zip(zs).zip(&self.prices).enumerate() {
+            // At least the worst kept: -d - p >= w, i.e. d <= t, compared squared.
+            let t = -top[LEARN].0 - pj;
+            let (dx, dy, dz) = (p[0] - qx, p[1] - qy, p[2] - qz);
+            let d2 = dx * dx + dy * dy + dz * dz;
+            if t >= 0.0 && d2 <= t * t && cols.binary_search(&(j as u32)).is_err() {
+                let w = -d2.sqrt() - pj;
+                let mut at = LEARN;
+                while at > 0 && top[at - 1].0 < w {
+                    top[at] = top[at - 1];
+                    at -= 1;
+                }
+                top[at] = (w, j as u32);
+            }
+        }
+        top
+    }
+
+    /// The `LEARN + 1` best values (with their columns) among row `i`'s non-candidate
+    /// columns, best first, by branch and bound on the tree; `Err` with what it found so
+    /// far once it has opened `budget` nodes.
+    fn best_outside(&mut self, i: usize, budget: usize) -> Result<[(f64, u32); LEARN + 1], [(f64, u32); LEARN + 1]> {
         let tree = self.tree;
         let cols = self.g.row(i).0;
         let p = self.x[i].map(|c| c as f64);
@@ -330,9 +434,14 @@ impl<'a> Auction<'a> {
         let mut top = [(f64::NEG_INFINITY, NONE); LEARN + 1];
         self.stack.clear();
         self.stack.push((0, f64::INFINITY));
+        let mut opened = 0;
         while let Some((k, ub)) = self.stack.pop() {
             if ub <= top[LEARN].0 {
                 continue;
+            }
+            opened += 1;
+            if opened > budget {
+                return Err(top);
             }
             let node = &tree.nodes[k as usize];
             if node.left != NO_CHILD {
@@ -377,7 +486,7 @@ impl<'a> Auction<'a> {
                 }
             }
         }
-        top
+        Ok(top)
     }
 
     /// Prices only rise: a node's minimum changes only when the old price was that minimum.

@@ -1,35 +1,36 @@
-//! Exact EMD: sparse assignment on nearest-neighbour candidates, certified over all pairs.
+//! Exact EMD: the auction's prices and candidates, finished by sparse Jonker-Volgenant
+//! (shortest augmenting paths), certified optimal over all pairs.
 
+use super::approx::{AuctionOptions, Prepared};
 use super::assignment::{Assignment, check_clouds, scale};
-use super::graph::{ColumnIds, Graph, cost};
+use super::graph::{Graph, cost};
 use super::lap::{NONE, SparseLap};
-use super::tree::ColumnTree;
-use crate::{Error, Result};
 use crate::geometry::Vec3;
+use crate::{Error, Result};
 
-/// Candidates per point of `x` (its nearest points of `y`) and per point of `y`.
-/// The certificate adds whatever these miss; more only costs time.
-const NEIGHBOURS: usize = 16;
-const REVERSE_NEIGHBOURS: usize = 4;
+/// Candidates per point of `x` for the auction (which learns more as it goes).
+const NEIGHBOURS: usize = 24;
 /// Augmenting row reduction passes (Jonker-Volgenant use two).
 const ROW_REDUCTION_PASSES: usize = 2;
 /// Reduced costs down to `-TOL * scale` count as zero: f64 rounding in the potentials.
 /// The optimality gap is then at most `n * TOL * scale`.
 const TOL: f64 = 1e-10;
-/// Certificate rounds before settling for a bound. Random clouds need about four; the cap
+/// Certificate rounds before settling for a bound. Random clouds need a handful; the cap
 /// only guards against rounding keeping a violation alive.
 const MAX_ROUNDS: usize = 64;
 
 /// The exact Earth Mover's assignment between equal-size clouds: the permutation `m`
 /// minimising `sum_i |x[i] - y[m[i]]|` (Euclidean distance, not squared; costs in f64).
 ///
-/// Solves the assignment on a sparse candidate graph (the 16 nearest `y` of each `x` and the 4
-/// nearest `x` of each `y`, from k-d trees) with Jonker-Volgenant initialisation and Dijkstra
-/// shortest augmenting paths, then certifies optimality with the dual over *all* `n * n`
-/// pairs (pruned by a k-d tree); pairs that violate it join the graph and their rows are
-/// solved again, until none is left. The result is optimal up to
-/// [`Assignment::gap_bound`] (`n * 1e-10 *` the clouds' extent). Where costs tie, any
-/// optimal permutation may come back.
+/// Three steps. (1) The epsilon-scaling auction of [`emd_approx`](super::emd_approx) (to
+/// within 1%) yields prices and a sparse candidate graph: each point's 24 nearest
+/// neighbours, 4 reverse ones, and the columns the auction found to compete, wherever they
+/// are (so transport that is not local is covered). (2) Jonker-Volgenant on that graph, from
+/// the prices as column potentials: augmenting row reduction, then Dijkstra shortest
+/// augmenting paths. (3) The dual is checked over *all* `n * n` pairs (pruned by a k-d
+/// tree); pairs that violate it join the graph and their rows are solved again, until none
+/// is left. The result is optimal up to [`Assignment::gap_bound`]
+/// (`n * 1e-10 *` the clouds' extent). Where costs tie, any optimal permutation may come back.
 ///
 /// Errors: empty clouds, unequal sizes, non-finite coordinates.
 pub fn emd_exact(x: &[Vec3], y: &[Vec3]) -> Result<Assignment> {
@@ -39,10 +40,20 @@ pub fn emd_exact(x: &[Vec3], y: &[Vec3]) -> Result<Assignment> {
     if n == 1 || extent == 0.0 {
         return Ok(Assignment::from_matching(x, y, (0..n).collect(), 0.0));
     }
-    let tree = ColumnTree::new(y);
-    let (mut g, _) = Graph::nearest(x, y, &tree, ColumnIds::Original, NEIGHBOURS, REVERSE_NEIGHBOURS);
-    let mut lap = SparseLap::new(n);
-    let mut free = lap.init(&g);
+    // Columns are numbered by tree position from here on.
+    let prepared = Prepared::new(x, y, NEIGHBOURS);
+    let tree = &prepared.tree;
+    let y_tree: Vec<Vec3> = tree.order.iter().map(|&j| y[j as usize]).collect();
+    let (mut g, mut lap) = {
+        let (auction, _) = prepared.auction(x, &AuctionOptions::default());
+        let mut lap = SparseLap::new(n);
+        // Auction prices p are potentials v = -p: c - u - v = (c + p) - u.
+        for (v, p) in lap.v.iter_mut().zip(auction.prices()) {
+            *v = -p;
+        }
+        (auction.candidates(), lap)
+    };
+    let mut free: Vec<u32> = (0..n as u32).collect();
     for _ in 0..ROW_REDUCTION_PASSES {
         lap.row_reduction(&g, &mut free, 4 * n);
     }
@@ -50,22 +61,14 @@ pub fn emd_exact(x: &[Vec3], y: &[Vec3]) -> Result<Assignment> {
     let mut gap_bound = n as f64 * tol;
     for round in 0.. {
         for &i in &free {
-            let i = i as usize;
-            if lap.augment(&g, i).is_err() {
-                // The graph holds no path from this row to a free column; a complete row
-                // reaches every free column directly.
-                g.densify_row(i, x, y);
-                lap.augment(&g, i).map_err(|_| {
-                    Error::shape("emd_exact", "internal error: a complete row found no free column")
-                })?;
-            }
+            augment(&mut lap, &mut g, i as usize, x, &y_tree)?;
         }
         // Tight by construction on the matching, so only the other pairs need checking.
         for i in 0..n {
             let j = lap.row_match[i] as usize;
-            lap.u[i] = cost(&x[i], &y[j]) - lap.v[j];
+            lap.u[i] = cost(&x[i], &y_tree[j]) - lap.v[j];
         }
-        let violations = tree.violations(x, y, &lap.u, &lap.v, tol);
+        let violations = tree.violations(x, &lap.u, &lap.v, tol);
         if violations.is_empty() {
             break;
         }
@@ -89,8 +92,18 @@ pub fn emd_exact(x: &[Vec3], y: &[Vec3]) -> Result<Assignment> {
         }
         g.add(violations);
     }
-    let matching = lap.row_match.iter().map(|&j| j as usize).collect();
+    let matching = lap.row_match.iter().map(|&k| tree.order[k as usize] as usize).collect();
     Ok(Assignment::from_matching(x, y, matching, gap_bound))
+}
+
+/// Shortest augmenting path from the free row `i`. Where the graph holds no path to a free
+/// column the row is made complete, which reaches every free column directly.
+fn augment(lap: &mut SparseLap, g: &mut Graph, i: usize, x: &[Vec3], y: &[Vec3]) -> Result<()> {
+    if lap.augment(g, i).is_ok() {
+        return Ok(());
+    }
+    g.densify_row(i, x, y);
+    lap.augment(g, i).map_err(|_| Error::shape("emd_exact", "internal error: a complete row found no free column"))
 }
 
 #[cfg(test)]
@@ -196,6 +209,28 @@ mod tests {
         let (_, best) = hungarian(&x, &y);
         assert!(is_permutation(&a.matching));
         assert!((a.total_cost - best).abs() <= 1e-9 * best, "{} vs {best}", a.total_cost);
+    }
+
+    #[test]
+    fn hungarian_transport_that_is_not_local() {
+        // A sphere's surface against a shifted cube's volume, and a plain shift: every
+        // optimal pair is long compared with the neighbour spacing.
+        let y = random_cloud(150, 41);
+        let sphere: Vec<Vec3> = random_cloud(150, 42)
+            .iter()
+            .map(|p| {
+                let v = p.map(|c| c - 0.5);
+                let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-6);
+                v.map(|c| 0.5 * c / l)
+            })
+            .collect();
+        let shifted: Vec<Vec3> = random_cloud(150, 43).iter().map(|p| [p[0] + 0.7, p[1], p[2]]).collect();
+        for x in [sphere, shifted] {
+            let a = emd_exact(&x, &y).unwrap();
+            let (_, best) = hungarian(&x, &y);
+            assert!(is_permutation(&a.matching));
+            assert!((a.total_cost - best).abs() <= 1e-9 * best, "{} vs {best}", a.total_cost);
+        }
     }
 
     #[test]

@@ -10,19 +10,15 @@ use crate::geometry::Vec3;
 /// Euclidean distance (not squared) in f64, the EMD cost of one pair.
 #[inline]
 pub(crate) fn cost(a: &Vec3, b: &Vec3) -> f64 {
-    let dx = a[0] as f64 - b[0] as f64;
-    let dy = a[1] as f64 - b[1] as f64;
-    let dz = a[2] as f64 - b[2] as f64;
-    (dx * dx + dy * dy + dz * dz).sqrt()
+    dist2(&a.map(|c| c as f64), &b.map(|c| c as f64)).sqrt()
 }
 
-/// How the graph numbers its columns.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub(crate) enum ColumnIds {
-    /// Index into `y`.
-    Original,
-    /// Position in the column tree (`tree.order[position]` is the index into `y`).
-    TreePosition,
+/// Squared distance in f64. Every cost in the solvers is the square root of this, computed
+/// in this order, so that bounds and costs agree to the last bit.
+#[inline]
+pub(crate) fn dist2(p: &[f64; 3], q: &[f64; 3]) -> f64 {
+    let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
+    dx * dx + dy * dy + dz * dz
 }
 
 /// Row-major (CSR) candidate edges; each row's columns are distinct and sorted.
@@ -34,44 +30,31 @@ pub(crate) struct Graph {
 }
 
 impl Graph {
-    /// For every `x[i]` its `k` nearest `y` (from `ty`, the tree over `y`), plus for every
-    /// `y[j]` its `k_reverse` nearest `x` (so that no column is left without an edge).
-    /// Also returns, per row, a lower bound of the cost to every column outside its `k`
-    /// nearest: the k-th distance (infinite when `k` covers all).
-    pub(crate) fn nearest(
-        x: &[Vec3],
-        y: &[Vec3],
-        ty: &ColumnTree,
-        ids: ColumnIds,
-        k: usize,
-        k_reverse: usize,
-    ) -> (Graph, Vec<f64>) {
-        let n = x.len();
-        let k = k.clamp(1, y.len());
-        let k_reverse = k_reverse.min(x.len());
-        let id = |pos: u32| match ids {
-            ColumnIds::Original => ty.order[pos as usize],
-            ColumnIds::TreePosition => pos,
-        };
-        let point = |j: u32| match ids {
-            ColumnIds::Original => &y[j as usize],
-            ColumnIds::TreePosition => &y[ty.order[j as usize] as usize],
-        };
+    /// For every `x[i]` its `k` nearest columns of `ty` (the tree over `y`; columns are
+    /// numbered by tree position), plus for every column its `k_reverse` nearest `x` (so
+    /// that no column is left without an edge). Also returns, per row, a lower bound of the
+    /// cost to every column outside its `k` nearest: the k-th distance (infinite when `k`
+    /// covers all).
+    pub(crate) fn nearest(x: &[Vec3], ty: &ColumnTree, k: usize, k_reverse: usize) -> (Graph, Vec<f64>) {
+        let (n, m) = (x.len(), ty.pos.len());
+        let k = k.clamp(1, m);
+        let k_reverse = k_reverse.min(n);
         let forward: Vec<(Vec<u32>, f64)> = x
             .par_iter()
             .map_init(Vec::new, |near, p| {
                 ty.nearest(&p.map(|c| c as f64), k, near);
-                let radius = if k < y.len() { near[k - 1].0.sqrt() } else { f64::INFINITY };
-                (near.iter().map(|&(_, pos)| id(pos)).collect(), radius)
+                let radius = if k < m { near[k - 1].0.sqrt() } else { f64::INFINITY };
+                (near.iter().map(|&(_, pos)| pos).collect(), radius)
             })
             .collect();
         let (mut rows, radius): (Vec<Vec<u32>>, Vec<f64>) = forward.into_iter().unzip();
         if k_reverse > 0 {
             let tx = ColumnTree::new(x);
-            let reverse: Vec<Vec<u32>> = (0..y.len() as u32)
-                .into_par_iter()
-                .map_init(Vec::new, |near, j| {
-                    tx.nearest(&point(j).map(|c| c as f64), k_reverse, near);
+            let reverse: Vec<Vec<u32>> = ty
+                .pos
+                .par_iter()
+                .map_init(Vec::new, |near, q| {
+                    tx.nearest(q, k_reverse, near);
                     near.iter().map(|&(_, pos)| tx.order[pos as usize]).collect()
                 })
                 .collect();
@@ -93,9 +76,14 @@ impl Graph {
         let costs = (0..n)
             .into_par_iter()
             .flat_map_iter(|i| cols[start[i]..start[i + 1]].iter().map(move |&j| (i, j)))
-            .map(|(i, j)| cost(&x[i], point(j)))
+            .map(|(i, j)| dist2(&x[i].map(|c| c as f64), &ty.pos[j as usize]).sqrt())
             .collect();
         (Graph { start, cols, costs }, radius)
+    }
+
+    /// From CSR arrays; each row's columns distinct and sorted.
+    pub(crate) fn from_parts(start: Vec<usize>, cols: Vec<u32>, costs: Vec<f64>) -> Graph {
+        Graph { start, cols, costs }
     }
 
     pub(crate) fn rows(&self) -> usize {

@@ -1,6 +1,6 @@
-//! Sparse linear assignment (minimum cost) on a [`Graph`]: Jonker-Volgenant's
-//! initialisation (column reduction, reduction transfer, augmenting row reduction) and
-//! Dijkstra shortest augmenting paths, all over the candidate edges only.
+//! Sparse linear assignment (minimum cost) on a [`Graph`]: Jonker-Volgenant's augmenting
+//! row reduction and Dijkstra shortest augmenting paths, over the candidate edges only.
+//! The column potentials start from the auction's prices (see `exact.rs`).
 //!
 //! Invariant between the steps (dual feasibility on the graph): for every edge,
 //! the reduced cost `c[i][j] - u[i] - v[j] >= 0`, with equality on matched edges.
@@ -46,67 +46,6 @@ impl SparseLap {
             heap: BinaryHeap::new(),
             scanned: Vec::new(),
         }
-    }
-
-    /// Column reduction and reduction transfer. Returns the rows left free.
-    pub(crate) fn init(&mut self, g: &Graph) -> Vec<u32> {
-        let n = g.rows();
-        let (u, v) = (&mut self.u, &mut self.v);
-        v.fill(f64::INFINITY);
-        let mut argmin = vec![NONE; n];
-        for i in 0..n {
-            let (cols, costs) = g.row(i);
-            for (&j, &c) in cols.iter().zip(costs) {
-                if c < v[j as usize] {
-                    v[j as usize] = c;
-                    argmin[j as usize] = i as u32;
-                }
-            }
-        }
-        let mut matches = vec![0u32; n];
-        for j in (0..n).rev() {
-            let i = argmin[j];
-            if i == NONE {
-                v[j] = 0.0; // no edge reaches this column yet
-                continue;
-            }
-            let iu = i as usize;
-            matches[iu] += 1;
-            if matches[iu] == 1 {
-                self.row_match[iu] = j as u32;
-                self.col_match[j] = i;
-            } else if v[j] < v[self.row_match[iu] as usize] {
-                self.col_match[self.row_match[iu] as usize] = NONE;
-                self.row_match[iu] = j as u32;
-                self.col_match[j] = i;
-            }
-        }
-        let mut free = Vec::new();
-        for i in 0..n {
-            match matches[i] {
-                0 => free.push(i as u32),
-                1 => {
-                    // Reduction transfer: lower the matched column's potential by the row's
-                    // second-best reduced cost, so the row keeps a slack of that much.
-                    let j1 = self.row_match[i];
-                    let (cols, costs) = g.row(i);
-                    let mut mu = f64::INFINITY;
-                    for (&j, &c) in cols.iter().zip(costs) {
-                        if j != j1 {
-                            mu = mu.min(c - v[j as usize]);
-                        }
-                    }
-                    if mu.is_finite() {
-                        v[j1 as usize] -= mu;
-                        u[i] = mu;
-                    } else {
-                        u[i] = 0.0;
-                    }
-                }
-                _ => u[i] = 0.0,
-            }
-        }
-        free
     }
 
     /// One pass of augmenting row reduction (an auction with zero increment) over `free`;

@@ -11,7 +11,6 @@
 
 use rayon::prelude::*;
 
-use super::graph::cost;
 use crate::geometry::Vec3;
 
 const LEAF: usize = 8;
@@ -56,14 +55,14 @@ impl ColumnTree {
         ColumnTree { order, pos, nodes, leaf_of }
     }
 
-    /// Every pair `(i, j, c[i][j])` whose reduced cost `c[i][j] - u[i] - v[j]` is below `-tol`.
-    pub(crate) fn violations(&self, x: &[Vec3], y: &[Vec3], u: &[f64], v: &[f64], tol: f64) -> Vec<(u32, u32, f64)> {
-        // Threshold per column in tree order, and the largest one under each node.
-        let vt: Vec<f64> = self.order.iter().map(|&j| v[j as usize] - tol).collect();
+    /// Every pair `(i, k, c)` (`k` a tree position, `c` its cost) whose reduced cost
+    /// `c - u[i] - v[k]` is below `-tol`; `v` is indexed by tree position.
+    pub(crate) fn violations(&self, x: &[Vec3], u: &[f64], v: &[f64], tol: f64) -> Vec<(u32, u32, f64)> {
+        // The largest threshold `v - tol` under each node.
         let mut vmax = vec![f64::NEG_INFINITY; self.nodes.len()];
         for (k, node) in self.nodes.iter().enumerate().rev() {
             vmax[k] = if node.left == NO_CHILD {
-                vt[node.start as usize..node.end as usize].iter().copied().fold(f64::NEG_INFINITY, f64::max)
+                v[node.start as usize..node.end as usize].iter().copied().fold(f64::NEG_INFINITY, f64::max) - tol
             } else {
                 vmax[node.left as usize].max(vmax[node.right as usize])
             };
@@ -72,7 +71,7 @@ impl ColumnTree {
             .into_par_iter()
             .with_min_len(16)
             .fold(Vec::new, |mut found, i| {
-                self.row_violations(i, x, y, u[i], v, &vt, &vmax, tol, &mut found);
+                self.row_violations(&x[i].map(|c| c as f64), i as u32, u[i], v, &vmax, tol, &mut found);
                 found
             })
             .reduce(Vec::new, |mut a, mut b| {
@@ -84,17 +83,14 @@ impl ColumnTree {
     #[allow(clippy::too_many_arguments)]
     fn row_violations(
         &self,
-        i: usize,
-        x: &[Vec3],
-        y: &[Vec3],
+        p: &[f64; 3],
+        i: u32,
         ui: f64,
         v: &[f64],
-        vt: &[f64],
         vmax: &[f64],
         tol: f64,
         found: &mut Vec<(u32, u32, f64)>,
     ) {
-        let p = x[i].map(|c| c as f64);
         // Depth is log2(n / LEAF): median splits halve every node, duplicates or not.
         let mut stack = [0u32; 64];
         let mut top = 1;
@@ -103,7 +99,7 @@ impl ColumnTree {
             let node = &self.nodes[stack[top] as usize];
             // c < t with t = u + v - tol  <=>  t > 0 and c^2 < t^2: no square root.
             let t = ui + vmax[stack[top] as usize];
-            if t <= 0.0 || box_dist2(&p, &node.lo, &node.hi) >= t * t {
+            if t <= 0.0 || box_dist2(p, &node.lo, &node.hi) >= t * t {
                 continue;
             }
             if node.left != NO_CHILD {
@@ -113,14 +109,14 @@ impl ColumnTree {
                 continue;
             }
             for k in node.start as usize..node.end as usize {
-                let t = ui + vt[k];
+                let t = ui + v[k] - tol;
                 let q = &self.pos[k];
                 let (dx, dy, dz) = (p[0] - q[0], p[1] - q[1], p[2] - q[2]);
-                if t > 0.0 && dx * dx + dy * dy + dz * dz < t * t {
-                    let j = self.order[k] as usize;
-                    let c = cost(&x[i], &y[j]);
-                    if c - ui - v[j] < -tol {
-                        found.push((i as u32, j as u32, c));
+                let d2 = dx * dx + dy * dy + dz * dz;
+                if t > 0.0 && d2 < t * t {
+                    let c = d2.sqrt();
+                    if c - ui - v[k] < -tol {
+                        found.push((i, k as u32, c));
                     }
                 }
             }
