@@ -175,7 +175,12 @@ mod tests {
         assert!(is_permutation(&a.matching));
         assert!((a.total_cost - matching_cost(x, y, &a.matching)).abs() <= slack);
         assert!(a.total_cost >= optimum - slack, "below the optimum: {} < {optimum}", a.total_cost);
-        assert!(a.total_cost - optimum <= a.gap_bound + slack, "excess {} over its bound {}", a.total_cost - optimum, a.gap_bound);
+        assert!(
+            a.total_cost - optimum <= a.gap_bound + slack,
+            "excess {} over its bound {}",
+            a.total_cost - optimum,
+            a.gap_bound
+        );
         // Where the optimum is (near) 0 the floor epsilon decides instead.
         let floor = x.len() as f64 * MIN_EPSILON * super::scale(x, y);
         let allowed = (relative_gap * optimum).max(floor);

@@ -72,9 +72,8 @@ impl EmdCorrespondence {
         if npy.shape().len() != 1 {
             return Err(Error::format(path, format!("expected a 1-D matching, got shape {:?}", npy.shape())));
         }
-        let values: Vec<i64> = npy
-            .into_vec()
-            .map_err(|e| Error::format(path, format!("expected integer indices: {e}")))?;
+        let values: Vec<i64> =
+            npy.into_vec().map_err(|e| Error::format(path, format!("expected integer indices: {e}")))?;
         let matching = values.iter().map(|&j| usize::try_from(j).unwrap_or(usize::MAX)).collect();
         Self::from_matching(matching).map_err(|e| e.in_file(path))
     }
@@ -199,8 +198,10 @@ mod tests {
     fn fixed_matching_loss_is_the_exact_emd() {
         #[allow(deprecated)]
         let d = Device::ndarray();
-        let items: Vec<(Vec<Vec3>, Vec<Vec3>)> = (0..2).map(|k| (random_cloud(50, 70 + k), random_cloud(50, 80 + k))).collect();
-        let corr: Vec<EmdCorrespondence> = items.iter().map(|(t, g)| EmdCorrespondence::compute(t, g).unwrap()).collect();
+        let items: Vec<(Vec<Vec3>, Vec<Vec3>)> =
+            (0..2).map(|k| (random_cloud(50, 70 + k), random_cloud(50, 80 + k))).collect();
+        let corr: Vec<EmdCorrespondence> =
+            items.iter().map(|(t, g)| EmdCorrespondence::compute(t, g).unwrap()).collect();
         let m = EmdCorrespondence::batch_tensor(&corr, &d).unwrap();
         assert_eq!(m.dims(), [2, 50]);
         let stack = |f: fn(&(Vec<Vec3>, Vec<Vec3>)) -> &Vec<Vec3>| {

@@ -51,7 +51,10 @@ pub fn emd_loss(
     let [b, n] = check_pair(OP, &pred, &target)?;
     let m = matching.dims();
     if m != [b, n] {
-        return Err(Error::shape(OP, format!("matching has shape {m:?}, expected [{b}, {n}] (one index per predicted point)")));
+        return Err(Error::shape(
+            OP,
+            format!("matching has shape {m:?}, expected [{b}, {n}] (one index per predicted point)"),
+        ));
     }
     let indices: Vec<i64> = matching.clone().try_into_vec_as::<i64>().map_err(|e| read_error(OP, &pred, e))?;
     for (k, row) in indices.chunks(n).enumerate() {
@@ -66,7 +69,10 @@ pub fn emd_loss(
     let per_item = dist.mean_dim(1).reshape([b]);
     let values: Vec<f64> = per_item.clone().try_into_vec_as::<f64>().map_err(|e| read_error(OP, &pred, e))?;
     if let Some(k) = values.iter().position(|v| !v.is_finite()) {
-        return Err(Error::shape(OP, format!("item {k}: the loss is {}: pred or target holds a non-finite coordinate", values[k])));
+        return Err(Error::shape(
+            OP,
+            format!("item {k}: the loss is {}: pred or target holds a non-finite coordinate", values[k]),
+        ));
     }
     Ok(match reduction {
         BatchReduction::Mean => per_item.mean(),
@@ -125,7 +131,10 @@ fn check_pair(op: &'static str, x: &Tensor<3>, y: &Tensor<3>) -> Result<[usize; 
     if dx[1] != dy[1] {
         return Err(Error::shape(
             op,
-            format!("EMD needs clouds of equal size for a bijection, got {} and {} points ({dx:?}, {dy:?})", dx[1], dy[1]),
+            format!(
+                "EMD needs clouds of equal size for a bijection, got {} and {} points ({dx:?}, {dy:?})",
+                dx[1], dy[1]
+            ),
         ));
     }
     if dx[0] == 0 || dx[1] == 0 {
@@ -214,7 +223,12 @@ mod tests {
         let (px, py) = (flat(&x), flat(&y));
         let expected = closed_form(&px, &py, &matchings);
         let loss = |r| {
-            let t = emd_loss(tensor_f64(px.clone(), 2, 7, &d), tensor_f64(py.clone(), 2, 7, &d), index_tensor(&matchings, &d), r);
+            let t = emd_loss(
+                tensor_f64(px.clone(), 2, 7, &d),
+                tensor_f64(py.clone(), 2, 7, &d),
+                index_tensor(&matchings, &d),
+                r,
+            );
             values(t.unwrap())
         };
         let none = loss(BatchReduction::None);
@@ -241,7 +255,8 @@ mod tests {
         let target = tensor_f64(py.clone(), b, n, &d).require_grad();
         let loss = emd_loss(pred.clone(), target.clone(), index_tensor(&matchings, &d), BatchReduction::Mean).unwrap();
         let grads = loss.backward();
-        let analytic = [pred.grad(&grads).unwrap(), target.grad(&grads).unwrap()].map(|g| g.try_into_vec_as::<f64>().unwrap());
+        let analytic =
+            [pred.grad(&grads).unwrap(), target.grad(&grads).unwrap()].map(|g| g.try_into_vec_as::<f64>().unwrap());
         let mean = |p: &[f64], q: &[f64]| closed_form(p, q, &matchings).iter().sum::<f64>() / b as f64;
         let h = 1e-6;
         for (which, g) in analytic.iter().enumerate() {
@@ -270,8 +285,9 @@ mod tests {
         assert_eq!(&g[6..9], &[0.0, 0.0, 0.0]);
         // Identical clouds: loss 0, gradient 0.
         let pred = tensor_f64(flat(&[x.clone()]), 1, 5, &d).require_grad();
-        let loss = emd_loss(pred.clone(), tensor_f64(flat(&[x]), 1, 5, &d), index_tensor(&identity, &d), BatchReduction::Sum)
-            .unwrap();
+        let loss =
+            emd_loss(pred.clone(), tensor_f64(flat(&[x]), 1, 5, &d), index_tensor(&identity, &d), BatchReduction::Sum)
+                .unwrap();
         assert_eq!(values(loss.clone().inner())[0], 0.0);
         let g = pred.grad(&loss.backward()).unwrap().try_into_vec_as::<f64>().unwrap();
         assert!(g.iter().all(|&v| v == 0.0), "{g:?}");
@@ -283,7 +299,9 @@ mod tests {
         let x = ref_points(&format!("emd_{n}_x.npy"));
         let y = ref_points(&format!("emd_{n}_y.npy"));
         let d = ndarray();
-        let v = values(emd_distance(tensor_f32(&[x], &d), tensor_f32(&[y], &d), EmdMethod::Exact, BatchReduction::None).unwrap());
+        let v = values(
+            emd_distance(tensor_f32(&[x], &d), tensor_f32(&[y], &d), EmdMethod::Exact, BatchReduction::None).unwrap(),
+        );
         // f32 tensor arithmetic: a few ulps per distance.
         assert!((v[0] - sum_ref / n as f64).abs() < 1e-5 * sum_ref / n as f64, "{} vs {}", v[0], sum_ref / n as f64);
     }
@@ -295,12 +313,17 @@ mod tests {
         let y: Vec<Vec<Vec3>> = (0..3).map(|k| random_cloud(64, 40 + k)).collect();
         let options = AuctionOptions::default();
         let v = values(
-            emd_distance(tensor_f32(&x, &d), tensor_f32(&y, &d), EmdMethod::Approx(options), BatchReduction::None).unwrap(),
+            emd_distance(tensor_f32(&x, &d), tensor_f32(&y, &d), EmdMethod::Approx(options), BatchReduction::None)
+                .unwrap(),
         );
         for k in 0..3 {
             let (_, optimum) = hungarian(&x[k], &y[k]);
             let exact = optimum / 64.0;
-            assert!(v[k] >= exact * (1.0 - 1e-5) && v[k] <= exact * (1.0 + options.relative_gap + 1e-5), "{} vs {exact}", v[k]);
+            assert!(
+                v[k] >= exact * (1.0 - 1e-5) && v[k] <= exact * (1.0 + options.relative_gap + 1e-5),
+                "{} vs {exact}",
+                v[k]
+            );
         }
     }
 
@@ -348,7 +371,8 @@ mod tests {
             let e = emd_loss(x.clone(), x.clone(), index_tensor(&m, &d), BatchReduction::Mean).unwrap_err().to_string();
             assert!(e.contains(what) && e.contains("item 1"), "{e}");
         }
-        let e = emd_loss(x.clone(), x.clone(), index_tensor(&ok[..1], &d), BatchReduction::Mean).unwrap_err().to_string();
+        let e =
+            emd_loss(x.clone(), x.clone(), index_tensor(&ok[..1], &d), BatchReduction::Mean).unwrap_err().to_string();
         assert!(e.contains("matching has shape"), "{e}");
     }
 }

@@ -4,8 +4,9 @@
 //! distance (not squared), reported as the mean matched distance:
 //! `EMD(X, Y) = min over permutations m of (1/n) sum_i |x_i - y_m(i)|`.
 //!
-//! - [`emd_exact`]: the optimal matching, for evaluation. Sparse Jonker-Volgenant on
-//!   nearest-neighbour candidates, certified optimal by the dual over all pairs.
+//! - [`emd_exact`]: the optimal matching, for evaluation. The auction's prices and
+//!   candidates, finished by sparse Jonker-Volgenant and certified optimal by the dual over
+//!   all pairs.
 //! - [`emd_approx`]: an epsilon-scaling auction, guaranteed within
 //!   [`AuctionOptions::relative_gap`] (default 1%) of optimal, for training.
 //! - [`emd_loss`]: the differentiable loss for a given matching (burn `gather`, gradients
@@ -13,7 +14,9 @@
 //! - [`EmdCorrespondence`]: a matching computed once on the undeformed template and cached,
 //!   as the paper trains with.
 //!
-//! The solvers work on `&[Vec3]` with costs in f64 and know nothing of burn.
+//! The solvers work on `&[Vec3]` with costs in f64 and know nothing of burn; the k-d tree
+//! over the target cloud (`tree.rs`) serves the neighbour queries, the auction's searches
+//! and the certificate.
 
 mod approx;
 mod assignment;
