@@ -1,6 +1,7 @@
-//! A k-d tree over the columns (`y`) whose nodes know their bounding box, used to reason
-//! about all `n * n` pairs without visiting them: the exact solver's optimality certificate
-//! (below) and the auction's search outside the candidates (in `auction.rs`).
+//! A k-d tree over the columns (`y`) whose nodes know their bounding box: the candidates'
+//! nearest-neighbour queries, and reasoning about all `n * n` pairs without visiting them,
+//! for the exact solver's optimality certificate (below) and the auction's search outside
+//! the candidates (in `auction.rs`).
 //!
 //! The certificate is dual feasibility over all pairs, not just the graph. If
 //! `c[i][j] >= u[i] + v[j] - tol` for every pair and `c[i][m(i)] = u[i] + v[m(i)]` on the
