@@ -4,7 +4,9 @@ mod batch;
 mod distance;
 mod geometry;
 mod info;
+mod prepare;
 mod progress;
+mod synth;
 
 use std::process::ExitCode;
 
@@ -70,6 +72,10 @@ pub enum Command {
     Normalize(geometry::NormalizeArgs),
     /// A point-set metric (Chamfer, EMD, approximate EMD, F-score) between two point files, as JSON.
     Distance(distance::DistanceArgs),
+    /// Write the procedural five-category dataset in the ShapeNet / 3D-R2N2 layouts.
+    Synth(synth::SynthArgs),
+    /// Precompute surface samples, voxels and FFD bases of every shape into a cache folder.
+    Prepare(prepare::PrepareArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -80,6 +86,8 @@ pub fn main() -> ExitCode {
         Command::Voxelize(a) => geometry::voxelize(&cli.global, a),
         Command::Normalize(a) => geometry::normalize(&cli.global, a),
         Command::Distance(a) => distance::run(&cli.global, a),
+        Command::Synth(a) => synth::run(&cli.global, a),
+        Command::Prepare(a) => prepare::run(&cli.global, a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,6 +1,29 @@
-//! Datasets: ShapeNet / 3D-R2N2 layouts, the procedural generator, the preprocessing cache and batches.
+//! Datasets: ShapeNet / 3D-R2N2 layouts, the procedural generator, the preprocessing cache
+//! and training batches.
+//!
+//! Typical flow: [`ShapeIndex::scan`] the [`DatasetRoots`], split it with
+//! [`Split::r2n2`] (or [`Split::read`]), build the [`cache`] with
+//! [`cache::prepare_cache`], then stream [`batch::ShapeViewBatch`]es with a
+//! [`batch::ShapeViewLoader`].
 
+pub mod batch;
+pub mod cache;
 mod category;
+mod index;
+mod key;
+pub mod layout;
+mod rendering;
+mod roots;
+mod skipped;
+mod split;
 pub mod synth;
+pub mod synth_dataset;
 
 pub use category::Category;
+pub use index::{IndexOptions, ShapeIndex, ShapeRecord};
+pub use key::ShapeKey;
+pub use layout::ShapeNetVersion;
+pub use rendering::RenderingSet;
+pub use roots::{DatasetRoots, SYNTH_RENDERING_DIR, SYNTH_SHAPENET_DIR, SYNTH_VOXEL_DIR};
+pub use skipped::{Skipped, summarize_skipped};
+pub use split::{R2N2_TRAIN_FRACTION, Split, Subset};
