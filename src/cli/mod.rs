@@ -1,6 +1,7 @@
 //! Command-line front end. Only this module knows clap and the terminal.
 
 mod batch;
+mod demo;
 mod distance;
 mod geometry;
 mod info;
@@ -72,6 +73,8 @@ pub enum Command {
     Normalize(geometry::NormalizeArgs),
     /// A point-set metric (Chamfer, EMD, approximate EMD, F-score) between two point files, as JSON.
     Distance(distance::DistanceArgs),
+    /// The main job on the embedded default data: synthetic dataset, cache, lattice fits.
+    Demo(demo::DemoArgs),
     /// Write the procedural five-category dataset in the ShapeNet / 3D-R2N2 layouts.
     Synth(synth::SynthArgs),
     /// Precompute surface samples, voxels and FFD bases of every shape into a cache folder.
@@ -86,6 +89,7 @@ pub fn main() -> ExitCode {
         Command::Voxelize(a) => geometry::voxelize(&cli.global, a),
         Command::Normalize(a) => geometry::normalize(&cli.global, a),
         Command::Distance(a) => distance::run(&cli.global, a),
+        Command::Demo(a) => demo::run(&cli.global, a),
         Command::Synth(a) => synth::run(&cli.global, a),
         Command::Prepare(a) => prepare::run(&cli.global, a),
     };
