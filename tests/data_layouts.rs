@@ -12,9 +12,7 @@ use deformnet::data::batch::{
 };
 use deformnet::data::cache::{PrepareConfig, ShapeCache, VoxelSource, prepare_cache};
 use deformnet::data::synth_dataset::{SynthConfig, write_synthetic};
-use deformnet::data::{
-    Category, DatasetRoots, IndexOptions, ShapeIndex, ShapeKey, ShapeNetVersion, Split, Subset,
-};
+use deformnet::data::{Category, DatasetRoots, IndexOptions, ShapeIndex, ShapeKey, ShapeNetVersion, Split, Subset};
 use deformnet::progress::Progress;
 
 // ---------- fixture writers ----------
@@ -39,6 +37,18 @@ fn put(path: &Path, bytes: &[u8]) {
     std::fs::write(path, bytes).unwrap();
 }
 
+/// Faces of the box in [`box_obj`], 1-based; vertex `i` has its x, y, z bits (1, 2, 4)
+/// of `i - 1` set on the + side. Every normal points outwards.
+#[rustfmt::skip]
+const BOX_FACES: [[u32; 3]; 12] = [
+    [1, 5, 7], [1, 7, 3], // -x
+    [2, 4, 8], [2, 8, 6], // +x
+    [1, 2, 6], [1, 6, 5], // -y
+    [3, 7, 8], [3, 8, 4], // +y
+    [1, 3, 4], [1, 4, 2], // -z
+    [5, 6, 8], [5, 8, 7], // +z
+];
+
 /// An axis-aligned box centred at the origin with half extents `h`, as OBJ text (12 triangles,
 /// outward winding).
 fn box_obj(h: [f32; 3]) -> String {
@@ -49,15 +59,7 @@ fn box_obj(h: [f32; 3]) -> String {
         let sz = if i & 4 == 0 { -h[2] } else { h[2] };
         s.push_str(&format!("v {sx} {sy} {sz}\n"));
     }
-    // Vertex index bits: x = 1, y = 2, z = 4 (1-based in OBJ).
-    for f in [
-        [1, 5, 7], [1, 7, 3], // -x
-        [2, 4, 8], [2, 8, 6], // +x
-        [1, 2, 6], [1, 6, 5], // -y
-        [3, 7, 8], [3, 8, 4], // +y
-        [1, 3, 4], [1, 4, 2], // -z
-        [5, 6, 8], [5, 8, 7], // +z
-    ] {
+    for f in BOX_FACES {
         s.push_str(&format!("f {} {} {}\n", f[0], f[1], f[2]));
     }
     s
@@ -209,10 +211,7 @@ fn scan_reads_every_layout_and_reports_bad_input() {
     let index = ShapeIndex::scan(&tree.roots(), &IndexOptions::default(), &warnings).unwrap();
     let ids: Vec<String> = index.records().iter().map(|r| r.key.id.clone()).collect();
     // Sorted by category (airplane, bench, car, chair, sofa) then id.
-    assert_eq!(
-        ids,
-        ["broken", "car_a", "car_b", "car_c", "chair_a", "chair_b", "chair_c", "chair_d", "chair_e"]
-    );
+    assert_eq!(ids, ["broken", "car_a", "car_b", "car_c", "chair_a", "chair_b", "chair_c", "chair_d", "chair_e"]);
     let a = index.get(&key(Category::Chair, "chair_a")).unwrap();
     assert!(a.mesh.as_ref().unwrap().ends_with("03001627/chair_a/model.obj"));
     assert!(a.voxels.as_ref().unwrap().ends_with("03001627/chair_a/model.binvox"));
@@ -415,7 +414,8 @@ fn batches_have_the_documented_shapes_and_ranges() {
     assert!(skipped.is_empty(), "{skipped:?}");
     let dataset = Arc::new(dataset);
     let device = Device::flex();
-    let loader = ShapeViewLoader::new(dataset.clone(), LoaderConfig { batch_size: 3, ..LoaderConfig::default() }).unwrap();
+    let loader =
+        ShapeViewLoader::new(dataset.clone(), LoaderConfig { batch_size: 3, ..LoaderConfig::default() }).unwrap();
     assert_eq!(loader.num_batches(), 2);
 
     let mut seen = 0;
@@ -469,7 +469,9 @@ fn batches_have_the_documented_shapes_and_ranges() {
             .epoch(epoch, &device)
             .flat_map(|b| {
                 let b = b.unwrap();
-                (0..b.len()).map(move |i| (b.targets[i].clone(), b.views[i], b.templates[i].clone())).collect::<Vec<_>>()
+                (0..b.len())
+                    .map(move |i| (b.targets[i].clone(), b.views[i], b.templates[i].clone()))
+                    .collect::<Vec<_>>()
             })
             .collect()
     };

@@ -78,12 +78,14 @@ pub fn run(_global: &GlobalArgs, args: PrepareArgs) -> deformnet::Result<()> {
     let bar = Bar::new();
     let index = ShapeIndex::scan(&roots, &options, &bar)?;
     if index.is_empty() {
-        return Err(deformnet::Error::InvalidArgument(format!(
-            "no shapes with a mesh found in {:?}",
-            roots.present()
-        )));
+        return Err(deformnet::Error::InvalidArgument(format!("no shapes with a mesh found in {:?}", roots.present())));
     }
-    let config = PrepareConfig { sparse_points: args.points, dense_points: args.dense_points, seed: args.seed, ..PrepareConfig::default() };
+    let config = PrepareConfig {
+        sparse_points: args.points,
+        dense_points: args.dense_points,
+        seed: args.seed,
+        ..PrepareConfig::default()
+    };
     let cache = ShapeCache::create(&args.cache, &config, args.force)?;
     let start = std::time::Instant::now();
     let summary = prepare_cache(&index, &cache, args.force, &bar)?;

@@ -56,10 +56,8 @@ pub struct ShapeRecord {
 impl ShapeRecord {
     /// Reads the mesh in the canonical (v1) frame.
     pub fn read_mesh(&self) -> Result<TriMesh> {
-        let path = self
-            .mesh
-            .as_ref()
-            .ok_or_else(|| Error::InvalidArgument(format!("shape {} has no mesh file", self.key)))?;
+        let path =
+            self.mesh.as_ref().ok_or_else(|| Error::InvalidArgument(format!("shape {} has no mesh file", self.key)))?;
         self.mesh_version.read_mesh(path)
     }
 
@@ -93,7 +91,11 @@ impl ShapeIndex {
         }
         let needs = [
             (options.require_mesh, &roots.shapenet, "meshes are required but no ShapeNetCore root is set"),
-            (options.require_renderings, &roots.renderings, "renderings are required but no ShapeNetRendering root is set"),
+            (
+                options.require_renderings,
+                &roots.renderings,
+                "renderings are required but no ShapeNetRendering root is set",
+            ),
             (options.require_voxels, &roots.voxels, "voxels are required but no ShapeNetVox32 root is set"),
         ];
         for (required, root, message) in needs {
@@ -205,8 +207,7 @@ fn list_ids(dir: &Path) -> Result<Option<Vec<String>>> {
     let mut ids = Vec::new();
     for entry in entries {
         let entry = entry.map_err(|e| Error::io(dir, e))?;
-        let is_dir = entry.file_type().map_err(|e| Error::io(entry.path(), e))?.is_dir()
-            || entry.path().is_dir(); // follows symlinks
+        let is_dir = entry.file_type().map_err(|e| Error::io(entry.path(), e))?.is_dir() || entry.path().is_dir(); // follows symlinks
         let name = entry.file_name();
         match name.to_str() {
             Some(n) if is_dir && !n.starts_with('.') => ids.push(n.to_string()),

@@ -142,10 +142,7 @@ mod tests {
         let key = ShapeKey::new(Category::Car, "abc");
         let root = Path::new("/r");
         assert_eq!(ShapeNetVersion::V1.mesh_path(root, &key), Path::new("/r/02958343/abc/model.obj"));
-        assert_eq!(
-            ShapeNetVersion::V2.mesh_path(root, &key),
-            Path::new("/r/02958343/abc/models/model_normalized.obj")
-        );
+        assert_eq!(ShapeNetVersion::V2.mesh_path(root, &key), Path::new("/r/02958343/abc/models/model_normalized.obj"));
         assert_eq!(rendering_dir(root, &key), Path::new("/r/02958343/abc/rendering"));
         assert_eq!(voxel_path(root, &key), Path::new("/r/02958343/abc/model.binvox"));
         assert_eq!("V2".parse::<ShapeNetVersion>().unwrap(), ShapeNetVersion::V2);

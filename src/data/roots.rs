@@ -1,7 +1,7 @@
 use std::path::{Path, PathBuf};
 
-use super::layout::{self, ShapeNetVersion};
 use super::ShapeKey;
+use super::layout::{self, ShapeNetVersion};
 
 /// Sub-folders of a dataset written by [`write_synthetic`](super::synth_dataset::write_synthetic)
 /// (see datasets/LAYOUT.md).

@@ -189,7 +189,8 @@ mod tests {
     fn split_file_round_trip_and_errors() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("split.txt");
-        std::fs::write(&p, "# header\n\ntrain 03001627 aaa\ntest chair bbb  # trailing comment\nval Sofa ccc\n").unwrap();
+        std::fs::write(&p, "# header\n\ntrain 03001627 aaa\ntest chair bbb  # trailing comment\nval Sofa ccc\n")
+            .unwrap();
         let split = Split::read(&p).unwrap();
         assert_eq!(split.len(), 3);
         assert_eq!(split.subset(&ShapeKey::new(Category::Chair, "aaa")), Some(Subset::Train));

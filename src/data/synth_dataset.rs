@@ -102,10 +102,7 @@ pub fn write_synthetic(out: impl AsRef<Path>, config: &SynthConfig, progress: &d
         return Err(Error::InvalidArgument("per_category must be at least 1".into()));
     }
     if !(1..=MAX_SYNTH_VIEWS).contains(&config.views) {
-        return Err(Error::InvalidArgument(format!(
-            "views must be 1 to {MAX_SYNTH_VIEWS}, got {}",
-            config.views
-        )));
+        return Err(Error::InvalidArgument(format!("views must be 1 to {MAX_SYNTH_VIEWS}, got {}", config.views)));
     }
     if config.categories.is_empty() {
         return Err(Error::InvalidArgument("no categories to generate".into()));

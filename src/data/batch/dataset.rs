@@ -85,7 +85,10 @@ impl ShapeViewDataset {
                     return Err(Skipped::new(r.key.clone(), format!("no usable renderings: {why}")));
                 };
                 if let Err(e) = CachedShape::check(&cache.entry_path(&r.key), cache.config()) {
-                    return Err(Skipped::new(r.key.clone(), format!("not in the cache (run `deformnet prepare`): {e}")));
+                    return Err(Skipped::new(
+                        r.key.clone(),
+                        format!("not in the cache (run `deformnet prepare`): {e}"),
+                    ));
                 }
                 Ok(Target { key: r.key.clone(), renderings })
             })
@@ -98,7 +101,10 @@ impl ShapeViewDataset {
                 Err(s) => skipped.push(s),
             }
         }
-        Ok((ShapeViewDataset { targets, pool, sampler, cache, config, progress, warned: Mutex::new(HashSet::new()) }, skipped))
+        Ok((
+            ShapeViewDataset { targets, pool, sampler, cache, config, progress, warned: Mutex::new(HashSet::new()) },
+            skipped,
+        ))
     }
 
     pub fn len(&self) -> usize {
@@ -133,7 +139,8 @@ impl ShapeViewDataset {
     /// The view drawn for target `index` in `epoch` (before any fallback to another view).
     pub fn drawn_view(&self, index: usize, epoch: u64) -> Option<usize> {
         let t = self.targets.get(index)?;
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(&[self.config.seed, epoch, t.key.stable_hash(), VIEW_SALT]));
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derive_seed(&[self.config.seed, epoch, t.key.stable_hash(), VIEW_SALT]));
         Some(rng.random_range(0..t.renderings.len()))
     }
 

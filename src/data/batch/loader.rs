@@ -10,8 +10,8 @@ use rayon::prelude::*;
 
 use super::batcher::{Batcher, ShapeViewBatch, ShapeViewBatcher};
 use super::dataset::{ShapeViewDataset, ShapeViewItem};
-use crate::data::{Category, ShapeKey, Skipped};
 use crate::data::key::derive_seed;
+use crate::data::{Category, ShapeKey, Skipped};
 use crate::{Error, Result};
 
 const SHUFFLE_SALT: u64 = 0x5f1e_c0de;

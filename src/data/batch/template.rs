@@ -203,7 +203,8 @@ mod tests {
         assert_eq!(seen.len(), 3, "{seen:?}");
         // A target outside the pool can draw any shape of its category.
         let outside = ShapeKey::new(Category::Chair, "test-only");
-        let picks: std::collections::BTreeSet<usize> = (0..200).filter_map(|e| sampler.choose(&outside, &pool, e)).collect();
+        let picks: std::collections::BTreeSet<usize> =
+            (0..200).filter_map(|e| sampler.choose(&outside, &pool, e)).collect();
         assert_eq!(picks.len(), 4);
         // Sole shape of its category: itself; empty category: none.
         let car = ShapeKey::new(Category::Car, "car0");
@@ -215,7 +216,8 @@ mod tests {
     fn pairs_table_draws_listed_candidates_present_in_the_pool() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("pairs.txt");
-        std::fs::write(&p, "# target template\nchair t chair ch1\n03001627 t 03001627 ch3\nchair t chair gone\n").unwrap();
+        std::fs::write(&p, "# target template\nchair t chair ch1\n03001627 t 03001627 ch3\nchair t chair gone\n")
+            .unwrap();
         let table = PairsTable::read(&p, 1).unwrap();
         let pool = pool();
         let target = ShapeKey::new(Category::Chair, "t");

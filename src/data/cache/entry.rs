@@ -191,14 +191,10 @@ fn open(path: &Path) -> Result<Archive> {
     })
 }
 
-fn entry<'a>(
-    npz: &'a mut Archive,
-    path: &Path,
-    name: &str,
-) -> Result<npyz::NpyFile<npyz::zip::read::ZipFile<'a>>> {
-    npz.by_name(name)
-        .map_err(|e| Error::format(path, format!("array `{name}` is unreadable: {e}")))?
-        .ok_or_else(|| Error::format(path, format!("has no array `{name}` (made by another version? run prepare --force)")))
+fn entry<'a>(npz: &'a mut Archive, path: &Path, name: &str) -> Result<npyz::NpyFile<npyz::zip::read::ZipFile<'a>>> {
+    npz.by_name(name).map_err(|e| Error::format(path, format!("array `{name}` is unreadable: {e}")))?.ok_or_else(|| {
+        Error::format(path, format!("has no array `{name}` (made by another version? run prepare --force)"))
+    })
 }
 
 fn check_header<R: std::io::Read>(path: &Path, name: &str, shape: &[usize], file: &npyz::NpyFile<R>) -> Result<()> {
@@ -215,8 +211,9 @@ fn check_header<R: std::io::Read>(path: &Path, name: &str, shape: &[usize], file
 fn read_array(npz: &mut Archive, path: &Path, name: &str, shape: &[usize]) -> Result<Vec<f32>> {
     let file = entry(npz, path, name)?;
     check_header(path, name, shape, &file)?;
-    let data: Vec<f32> =
-        file.into_vec::<f32>().map_err(|e| Error::format(path, format!("array `{name}` is not readable as float32: {e}")))?;
+    let data: Vec<f32> = file
+        .into_vec::<f32>()
+        .map_err(|e| Error::format(path, format!("array `{name}` is not readable as float32: {e}")))?;
     let want: usize = shape.iter().product();
     if data.len() != want {
         return Err(Error::format(path, format!("array `{name}` holds {} values, expected {want}", data.len())));

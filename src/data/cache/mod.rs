@@ -26,6 +26,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 
 use super::ShapeKey;
+use crate::geometry::{MAX_FFD_DEGREE, MAX_VOXEL_RESOLUTION};
 use crate::{Error, Result};
 
 /// Version of the per-shape file format; bumped when arrays change meaning.
@@ -63,14 +64,17 @@ impl PrepareConfig {
                 self.sparse_points, self.dense_points
             )));
         }
-        if !(2..=256).contains(&self.voxel_resolution) {
+        if !(1..=MAX_VOXEL_RESOLUTION).contains(&self.voxel_resolution) {
             return Err(Error::InvalidArgument(format!(
-                "voxel resolution must be in 2..=256, got {}",
+                "voxel resolution must be in 1..={MAX_VOXEL_RESOLUTION}, got {}",
                 self.voxel_resolution
             )));
         }
-        if self.ffd_degree.iter().any(|&d| d == 0 || d > 12) {
-            return Err(Error::InvalidArgument(format!("FFD degree must be 1..=12 per axis, got {:?}", self.ffd_degree)));
+        if self.ffd_degree.iter().any(|&d| d == 0 || d > MAX_FFD_DEGREE) {
+            return Err(Error::InvalidArgument(format!(
+                "FFD degree must be 1..={MAX_FFD_DEGREE} per axis, got {:?}",
+                self.ffd_degree
+            )));
         }
         Ok(())
     }

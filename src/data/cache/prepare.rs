@@ -1,14 +1,14 @@
-use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
 use super::{CachedShape, PrepareConfig, ShapeCache, VoxelSource};
+use crate::Result;
 use crate::data::key::derive_seed;
 use crate::data::{ShapeIndex, ShapeRecord, Skipped};
 use crate::geometry::{self, FfdLattice, Normalization, NormalizationKind, TriMesh, Vec3, VoxelGrid};
 use crate::progress::Progress;
-use crate::Result;
 
 /// A binvox grid is used only when at least this fraction of the shape's surface samples
 /// fall in or next to an occupied cell; otherwise it does not describe the mesh (another
@@ -90,7 +90,8 @@ pub fn prepare_shape(record: &ShapeRecord, config: &PrepareConfig) -> Result<(Ca
     let mesh = record.read_mesh()?;
     let mut warnings = Vec::new();
     let key_hash = record.key.stable_hash();
-    let sparse = geometry::sample_surface(&mesh, config.sparse_points, derive_seed(&[config.seed, key_hash, 0]), false)?;
+    let sparse =
+        geometry::sample_surface(&mesh, config.sparse_points, derive_seed(&[config.seed, key_hash, 0]), false)?;
     let dense = geometry::sample_surface(&mesh, config.dense_points, derive_seed(&[config.seed, key_hash, 1]), false)?;
 
     let res = config.voxel_resolution;
@@ -101,10 +102,7 @@ pub fn prepare_shape(record: &ShapeRecord, config: &PrepareConfig) -> Result<(Ca
             None
         }
         Some(Ok(grid)) if grid.dims() != [res; 3] => {
-            warnings.push(format!(
-                "binvox grid is {:?}, expected {res}^3; voxelizing the mesh instead",
-                grid.dims()
-            ));
+            warnings.push(format!("binvox grid is {:?}, expected {res}^3; voxelizing the mesh instead", grid.dims()));
             None
         }
         Some(Ok(grid)) => {

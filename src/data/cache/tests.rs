@@ -43,7 +43,18 @@ fn entry_round_trips_and_partial_reads_match() {
     // The file is a plain npz: io's reader sees the documented arrays.
     let arrays = crate::io::read_npz_f32(cache.entry_path(&key)).unwrap();
     let names: Vec<&str> = arrays.iter().map(|(n, _)| n.as_str()).collect();
-    for want in ["points", "dense_points", "voxels", "voxel_box", "ffd_box", "ffd_basis", "meta", "norm_unit_diagonal", "norm_unit_cube", "norm_hemisphere"] {
+    for want in [
+        "points",
+        "dense_points",
+        "voxels",
+        "voxel_box",
+        "ffd_box",
+        "ffd_basis",
+        "meta",
+        "norm_unit_diagonal",
+        "norm_unit_cube",
+        "norm_hemisphere",
+    ] {
         assert!(names.contains(&want), "{want} missing from {names:?}");
     }
     let vb = arrays.iter().find(|(n, _)| n == "voxel_box").unwrap();
