@@ -165,6 +165,23 @@ pub fn cpu_threads() -> usize {
     rayon::current_num_threads()
 }
 
+/// The wgpu device for tests. `None` (after printing why) when there is no adapter, except
+/// on CI (`CI=true`), where a missing adapter is a failure: CI installs lavapipe.
+#[doc(hidden)]
+pub fn test_wgpu_device() -> Option<Device> {
+    match device(BackendKind::Wgpu, None) {
+        Ok(d) => Some(d),
+        Err(e) if std::env::var("CI").is_ok_and(|v| v == "true") => {
+            panic!("CI=true but the wgpu backend is unavailable: {e}")
+        }
+        Err(e) => {
+            eprintln!("skipped: wgpu test needs an adapter: {e}");
+            None
+        }
+    }
+}
+
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -181,22 +198,6 @@ mod tests {
             api: "Vulkan".into(),
         };
         assert!(a.is_software());
-    }
-}
-
-/// The wgpu device for tests. `None` (after printing why) when there is no adapter, except
-/// on CI (`CI=true`), where a missing adapter is a failure: CI installs lavapipe.
-#[doc(hidden)]
-pub fn test_wgpu_device() -> Option<Device> {
-    match device(BackendKind::Wgpu, None) {
-        Ok(d) => Some(d),
-        Err(e) if std::env::var("CI").is_ok_and(|v| v == "true") => {
-            panic!("CI=true but the wgpu backend is unavailable: {e}")
-        }
-        Err(e) => {
-            eprintln!("skipped: wgpu test needs an adapter: {e}");
-            None
-        }
     }
 }
 
