@@ -4,7 +4,7 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 use deformnet::backend::{BackendKind, autodiff_device};
-use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance};
+use deformnet::ops::chamfer::{ChamferNorm, ChamferOptions, chamfer_distance, nearest_neighbors};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -33,21 +33,41 @@ pub fn bench(run: &dyn Fn(&str) -> bool) {
     for kind in BackendKind::ALL {
         for (b, n) in [(16, 1024), (1, 16384)] {
             let name = format!("chamfer fwd+bwd B{b} {n}x{n} {kind}");
-            if !run(&name) {
+            if run(&name) {
+                match autodiff_device(kind, None) {
+                    Ok(device) => {
+                        let x = cloud(1, b, n, &device).require_grad();
+                        let y = cloud(2, b, n, &device).require_grad();
+                        let mut sink = 0.0;
+                        time_case(&name, 2, 20, 10.0, || sink += step(&x, &y, &options));
+                        std::hint::black_box(sink);
+                    }
+                    Err(e) => println!("{name:<52} skipped: {e}"),
+                }
+            }
+            // Where the time goes: the forward alone, and the neighbour search alone.
+            let fwd = format!("chamfer fwd B{b} {n}x{n} {kind}");
+            let search = format!("chamfer nn search B{b} {n}x{n} {kind}");
+            if !(run(&fwd) || run(&search)) {
                 continue;
             }
-            let device = match autodiff_device(kind, None) {
-                Ok(d) => d,
-                Err(e) => {
-                    println!("{name:<52} skipped: {e}");
-                    continue;
-                }
-            };
-            let x = cloud(1, b, n, &device).require_grad();
-            let y = cloud(2, b, n, &device).require_grad();
-            let mut sink = 0.0;
-            time_case(&name, 2, 20, 10.0, || sink += step(&x, &y, &options));
-            std::hint::black_box(sink);
+            let Ok(device) = deformnet::backend::device(kind, None) else { continue };
+            let (x, y) = (cloud(1, b, n, &device), cloud(2, b, n, &device));
+            if run(&fwd) {
+                time_case(&fwd, 2, 20, 5.0, || {
+                    let out = chamfer_distance(x.clone(), y.clone(), &options).and_then(|o| o.distance.reduced());
+                    std::hint::black_box(out.map(|t| t.into_scalar::<f32>()).ok());
+                });
+            }
+            if run(&search) {
+                time_case(&search, 2, 20, 5.0, || {
+                    // Both directions, as the Chamfer distance needs.
+                    for (q, r) in [(&x, &y), (&y, &x)] {
+                        let nn = nearest_neighbors(q.clone(), r.clone(), None, None, ChamferNorm::L2Squared);
+                        std::hint::black_box(nn.map(|nn| nn.idx.into_data()).ok());
+                    }
+                });
+            }
         }
     }
 }

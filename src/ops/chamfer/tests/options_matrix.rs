@@ -160,3 +160,39 @@ fn default_options_are_pytorch3d_defaults_on_flex() {
     };
     case.check(ChamferOptions::default(), &Device::flex(), 1e-5, 1e-7);
 }
+
+#[test]
+fn degenerate_clouds_match_naive_distances() {
+    // Points on axis-aligned planes (many equal coordinates per axis, as on CAD templates),
+    // exact duplicates, and single-point items. Ties make indices ambiguous: compare the
+    // per-point distances, which are not.
+    let (b, n, m) = (2, 300, 200);
+    let plane = |seed: u64, p: usize| -> Vec<f64> {
+        let mut v = random_cloud(seed, b, p);
+        for (k, point) in v.chunks_mut(3).enumerate() {
+            point[k % 3] = (k % 2) as f64; // on the faces x, y or z = 0 or 1
+            if k % 5 == 0 {
+                point.copy_from_slice(&[0.5, 0.5, 1.0]); // duplicates
+            }
+        }
+        v
+    };
+    let case = Case {
+        x: HostCloud { data: plane(61, n), p: n, lengths: vec![n, 1] },
+        y: HostCloud { data: plane(62, m), p: m, lengths: vec![m, 1] },
+        normals: None,
+    };
+    let device = ndarray();
+    let o = case.options(
+        ChamferOptions::new().with_point_reduction(PointReduction::None).with_batch_reduction(BatchReduction::None),
+        &device,
+        DType::F32,
+    );
+    let x = tensor3(&case.x.data, [b, n, 3], &device, DType::F32);
+    let y = tensor3(&case.y.data, [b, m, 3], &device, DType::F32);
+    let (dx, dy) = chamfer_distance(x, y, &o).unwrap().distance.per_point().unwrap();
+    let want = naive::chamfer(&case.x, &case.y, None, &o);
+    let NaiveValue::PerPoint(wx, Some(wy)) = want.distance else { panic!("naive: {:?}", want.distance) };
+    assert_close("x -> y", &to_f64(dx), &wx, 1e-5, 1e-7);
+    assert_close("y -> x", &to_f64(dy.unwrap()), &wy, 1e-5, 1e-7);
+}
