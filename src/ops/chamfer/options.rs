@@ -32,8 +32,13 @@ pub struct ChamferOptions {
     /// Non-negative weight of each item (`[B]`): scales every per-point value of the item; the
     /// batch mean divides by the sum of the weights (by 1 when they are all zero).
     pub weights: Option<Vec<f32>>,
+    /// Over the points of each item and direction; max takes the larger of the two
+    /// directions' maxima (the Hausdorff distance, squared under [`ChamferNorm::L2Squared`]).
+    /// The normal term has no max.
     pub point_reduction: PointReduction,
+    /// Over the items; must be none when the point reduction is none.
     pub batch_reduction: BatchReduction,
+    /// The point-to-point distance, used both to find neighbours and to sum.
     pub norm: ChamferNorm,
     /// Only `x -> y` (each x to its nearest y), not `y -> x`.
     pub single_directional: bool,

@@ -40,3 +40,16 @@ fn tiled_search_matches_naive_for_any_budget() {
         }
     }
 }
+
+#[test]
+fn host_backends_take_the_kd_tree_path() {
+    use crate::ops::chamfer::nearest::is_host_cpu;
+    use burn::tensor::Device;
+    assert!(is_host_cpu(&ndarray()));
+    assert!(is_host_cpu(&Device::flex()));
+    assert!(is_host_cpu(&Device::flex().autodiff()));
+    if let Some(gpu) = crate::backend::test_wgpu_device() {
+        assert!(!is_host_cpu(&gpu));
+        assert!(!is_host_cpu(&gpu.autodiff()));
+    }
+}
