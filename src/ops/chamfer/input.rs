@@ -135,7 +135,7 @@ pub(super) fn read_f32<const D: usize>(op: &'static str, t: Tensor<D>) -> Result
 pub(super) fn check_finite_host(op: &'static str, name: &str, data: &[f32], p: usize, lengths: &[usize]) -> Result<()> {
     for (b, &l) in lengths.iter().enumerate() {
         let item = &data[b * p * 3..(b * p + l) * 3];
-        if let Some(k) = item.iter().position(|v| !(v.abs() <= MAX_COORD)) {
+        if let Some(k) = item.iter().position(|v| v.is_nan() || v.abs() > MAX_COORD) {
             let i = k / 3;
             let point = &item[i * 3..i * 3 + 3];
             return Err(Error::shape(

@@ -5,6 +5,8 @@ use burn::tensor::{Int, Tensor};
 use crate::{Error, Result};
 
 /// A Chamfer term (the distance or the normal term) after the requested reductions.
+// Tensors are handles of equal size; boxing the larger variant would only add an indirection.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum ChamferValue {
     /// Point reduction mean, sum or max. Shape `[1]` after batch reduction mean or sum,

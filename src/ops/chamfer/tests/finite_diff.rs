@@ -77,13 +77,14 @@ fn check_gradients(case: &Case, base: ChamferOptions) {
         let cloud = &inputs.clouds[k];
         let mut numeric = vec![0.0; analytic.len()];
         for (item, &l) in cloud.lengths.iter().enumerate() {
-            for c in (item * cloud.p * 3)..((item * cloud.p + l) * 3) {
+            let used = (item * cloud.p * 3)..((item * cloud.p + l) * 3);
+            for (c, slot) in numeric.iter_mut().enumerate().take(used.end).skip(used.start) {
                 let eval = |delta: f64| {
                     let mut moved = Inputs { clouds: inputs.clouds.clone() };
                     moved.clouds[k].data[c] += delta;
                     to_f64(moved.loss(moved.tensors(&plain), &base))[0]
                 };
-                numeric[c] = (eval(H) - eval(-H)) / (2.0 * H);
+                *slot = (eval(H) - eval(-H)) / (2.0 * H);
             }
         }
         // Padding: numeric stays 0, and so must the analytic gradient (finite, not NaN).

@@ -20,8 +20,18 @@ fn values(v: ChamferValue) -> Vec<f64> {
     }
 }
 
-/// Values, normal term, indices and (on autodiff devices) gradients w.r.t. x and y.
-fn run(case: &Case, base: &ChamferOptions, device: &Device) -> (Vec<f64>, Vec<f64>, Vec<i64>, Vec<i64>, Vec<f64>) {
+/// What one device computed for one case.
+#[derive(Debug)]
+struct Run {
+    values: Vec<f64>,
+    normal_term: Vec<f64>,
+    idx_xy: Vec<i64>,
+    idx_yx: Vec<i64>,
+    /// Gradients w.r.t. x then y.
+    grads: Vec<f64>,
+}
+
+fn run(case: &Case, base: &ChamferOptions, device: &Device) -> Run {
     let ad = device.clone().autodiff();
     let b = case.b();
     let x = tensor3(&case.x.data, [b, case.x.p, 3], &ad, DType::F32).require_grad();
@@ -31,16 +41,16 @@ fn run(case: &Case, base: &ChamferOptions, device: &Device) -> (Vec<f64>, Vec<f6
         ChamferValue::Reduced(t) => t.sum(),
         ChamferValue::PerPoint { x, .. } => x.sum(),
     };
-    let grads = loss.backward();
-    let mut g = to_f64(x.grad(&grads).unwrap());
-    g.extend(to_f64(y.grad(&grads).unwrap()));
-    (
-        values(out.distance),
-        out.normals.map(values).unwrap_or_default(),
-        to_i64(out.idx_xy),
-        out.idx_yx.map(to_i64).unwrap_or_default(),
-        g,
-    )
+    let g = loss.backward();
+    let mut grads = to_f64(x.grad(&g).unwrap());
+    grads.extend(to_f64(y.grad(&g).unwrap()));
+    Run {
+        values: values(out.distance),
+        normal_term: out.normals.map(values).unwrap_or_default(),
+        idx_xy: to_i64(out.idx_xy),
+        idx_yx: out.idx_yx.map(to_i64).unwrap_or_default(),
+        grads,
+    }
 }
 
 #[test]
@@ -58,13 +68,12 @@ fn wgpu_matches_ndarray() {
     ];
     for (case, o) in configs {
         let label = format!("{:?}/{:?} {:?}", o.point_reduction, o.batch_reduction, o.norm);
-        let (v_cpu, n_cpu, ixy_cpu, iyx_cpu, g_cpu) = run(case, &o, &cpu);
-        let (v_gpu, n_gpu, ixy_gpu, iyx_gpu, g_gpu) = run(case, &o, &gpu);
-        assert_close(&format!("{label} values"), &v_gpu, &v_cpu, 1e-4, 1e-7);
-        assert_close(&format!("{label} normal term"), &n_gpu, &n_cpu, 1e-4, 1e-7);
-        assert_eq!(ixy_gpu, ixy_cpu, "{label} idx_xy");
-        assert_eq!(iyx_gpu, iyx_cpu, "{label} idx_yx");
-        assert_close(&format!("{label} gradients"), &g_gpu, &g_cpu, 1e-4, 1e-6);
+        let (cpu_run, gpu_run) = (run(case, &o, &cpu), run(case, &o, &gpu));
+        assert_close(&format!("{label} values"), &gpu_run.values, &cpu_run.values, 1e-4, 1e-7);
+        assert_close(&format!("{label} normal term"), &gpu_run.normal_term, &cpu_run.normal_term, 1e-4, 1e-7);
+        assert_eq!(gpu_run.idx_xy, cpu_run.idx_xy, "{label} idx_xy");
+        assert_eq!(gpu_run.idx_yx, cpu_run.idx_yx, "{label} idx_yx");
+        assert_close(&format!("{label} gradients"), &gpu_run.grads, &cpu_run.grads, 1e-4, 1e-6);
     }
     // The other public fns take the device path too.
     let c = &plain;
