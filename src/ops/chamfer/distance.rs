@@ -74,20 +74,24 @@ pub fn chamfer_distance(x: Tensor<3>, y: Tensor<3>, options: &ChamferOptions) ->
         (term_x, term_y)
     });
 
-    let reduce = |(px, py): (Tensor<2>, Option<Tensor<2>>)| -> ChamferValue {
-        let Some(rx) = points.reduce(px.clone(), &pair.x_len) else {
-            return ChamferValue::PerPoint { x: px, y: py };
+    let reduce = |(px, py): (Tensor<2>, Option<Tensor<2>>)| -> Result<ChamferValue> {
+        let Some(rx) = points.reduce(px.clone(), &pair.x_len)? else {
+            return Ok(ChamferValue::PerPoint { x: px, y: py });
         };
-        let per_item = match py.and_then(|py| points.reduce(py, &pair.y_len)) {
+        let ry = match py {
+            Some(py) => points.reduce(py, &pair.y_len)?,
+            None => None,
+        };
+        let per_item = match ry {
             Some(ry) if points == PointReduction::Max => rx.max_pair(ry),
             Some(ry) => rx + ry,
             None => rx,
         };
-        ChamferValue::Reduced(batch.reduce(per_item, weights))
+        Ok(ChamferValue::Reduced(batch.reduce(per_item, weights)?))
     };
     Ok(ChamferOutput {
-        distance: reduce((dist_x, dist_y)),
-        normals: normal_terms.map(reduce),
+        distance: reduce((dist_x, dist_y))?,
+        normals: normal_terms.map(reduce).transpose()?,
         idx_xy,
         idx_yx,
     })
