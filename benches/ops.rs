@@ -11,10 +11,18 @@ mod ffd;
 mod timing;
 
 fn main() {
+    let allocator = timing::steady_state_allocator();
     let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
     let run = |name: &str| filter.as_deref().is_none_or(|f| name.contains(f));
+    println!("allocator: {allocator}");
     println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "iters");
-    ffd::bench(&run);
-    chamfer::bench(&run);
-    emd::bench(&run);
+    // Every CPU case first: once a wgpu device exists, lavapipe's worker threads slow the
+    // host code that follows (exact EMD measured 12.9 -> 24 ms at 1024 points after it).
+    let cpu = |name: &str| run(name) && !name.contains("wgpu");
+    let wgpu = |name: &str| run(name) && name.contains("wgpu");
+    for pass in [&cpu as &dyn Fn(&str) -> bool, &wgpu] {
+        ffd::bench(pass);
+        chamfer::bench(pass);
+        emd::bench(pass);
+    }
 }

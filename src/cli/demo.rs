@@ -8,11 +8,11 @@
 
 use std::path::PathBuf;
 
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 use deformnet::data::cache::{PrepareConfig, ShapeCache, prepare_cache};
 use deformnet::data::synth_dataset::{SynthConfig, write_synthetic};
 use deformnet::data::{Category, IndexOptions, ShapeIndex};
-use deformnet::geometry::{PointCloud, Vec3};
+use deformnet::geometry::PointCloud;
 use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance};
 use deformnet::ops::emd::emd_exact;
 use deformnet::ops::ffd::FfdBasis;
@@ -23,6 +23,7 @@ use deformnet::{Error, Result, io};
 
 use super::GlobalArgs;
 use super::progress::Bar;
+use super::tensors::{cloud_tensor, read_f32, scalar, vec3s};
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
@@ -49,28 +50,11 @@ pub struct DemoArgs {
     pub reg_weight: f64,
 }
 
-fn points_tensor(points: &[f32], device: &burn::tensor::Device) -> Tensor<3> {
-    Tensor::from_data(TensorData::new(points.to_vec(), [1, points.len() / 3, 3]), device)
-}
-
-fn as_vec3(flat: &[f32]) -> Vec<Vec3> {
-    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
-}
-
-fn read_f32(t: Tensor<3>) -> Result<Vec<f32>> {
-    t.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| Error::InvalidArgument(format!("{e:?}")))
-}
-
-fn scalar(t: Tensor<1>) -> Result<f64> {
-    let v = t.into_data().convert::<f32>().try_to_vec::<f32>().map_err(|e| Error::InvalidArgument(format!("{e:?}")))?;
-    Ok(f64::from(v[0]))
-}
-
 /// Fits lattice offsets so the deformed template matches the target; returns the deformed points.
 fn fit(a: &DemoArgs, global: &GlobalArgs, template: &[f32], target: &[f32], bar: &Bar) -> Result<Vec<f32>> {
     let device = global.device()?.autodiff();
-    let basis = FfdBasis::from_template(&as_vec3(template), [3, 3, 3], &device)?;
-    let target = points_tensor(target, &device);
+    let basis = FfdBasis::from_template(&vec3s(template), [3, 3, 3], &device)?;
+    let target = cloud_tensor(target, &device);
     let reg = DeformRegularizerConfig::new().init()?;
     let mut offsets = Tensor::<3>::zeros([1, 64, 3], &device).require_grad();
     let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8f64);
@@ -97,7 +81,7 @@ fn fit(a: &DemoArgs, global: &GlobalArgs, template: &[f32], target: &[f32], bar:
 
 fn chamfer_of(a: &[f32], b: &[f32], global: &GlobalArgs) -> Result<f64> {
     let d = global.device()?;
-    scalar(chamfer_distance(points_tensor(a, &d), points_tensor(b, &d), &ChamferOptions::default())?.distance.reduced()?)
+    scalar(chamfer_distance(cloud_tensor(a, &d), cloud_tensor(b, &d), &ChamferOptions::default())?.distance.reduced()?)
 }
 
 /// Three point renders side by side: template, fitted, target.
@@ -107,7 +91,7 @@ fn picture(clouds: [&[f32]; 3], path: &std::path::Path) -> Result<()> {
     let colors = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
     let mut sheet = image::RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
     for (k, (cloud, color)) in clouds.iter().zip(colors).enumerate() {
-        let img = render_points(&as_vec3(cloud), &cam, color, 1.5);
+        let img = render_points(&vec3s(cloud), &cam, color, 1.5);
         image::imageops::overlay(&mut sheet, &img, 256 * k as i64, 0);
     }
     let mut bytes = Vec::new();
@@ -142,7 +126,7 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         let fitted = fit(&a, global, &template, &target, &bar)?;
         let before = chamfer_of(&template, &target, global)?;
         let after = chamfer_of(&fitted, &target, global)?;
-        let emd = |x: &[f32]| emd_exact(&as_vec3(x), &as_vec3(&target)).map(|r| r.mean_cost());
+        let emd = |x: &[f32]| emd_exact(&vec3s(x), &vec3s(&target)).map(|r| r.mean_cost());
         let (emd_before, emd_after) = (emd(&template)?, emd(&fitted)?);
         let dir = a.out.join("fit").join(category.name());
         for (name, pts) in [("template", &template), ("fitted", &fitted), ("target", &target)] {

@@ -3,15 +3,15 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use burn::tensor::{Device, Tensor, TensorData};
 use clap::ValueEnum;
-use deformnet::geometry::{Normalization, NormalizationKind, PointCloud};
+use deformnet::geometry::{Normalization, NormalizationKind};
 use deformnet::ops::BatchReduction;
 use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance, fscore};
 use deformnet::ops::emd::{EmdMethod, emd_distance};
 use deformnet::{Error, Result, io};
 
 use super::GlobalArgs;
+use super::tensors::{cloud_tensor, scalar};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum Metric {
@@ -48,19 +48,6 @@ pub struct DistanceArgs {
     pub normalize: NormalizeArg,
 }
 
-fn to_tensor(cloud: &PointCloud, device: &Device) -> Tensor<3> {
-    Tensor::from_data(TensorData::new(cloud.to_flat(), [1, cloud.len(), 3]), device)
-}
-
-fn scalar(t: Tensor<1>) -> Result<f64> {
-    let v = t
-        .into_data()
-        .convert::<f32>()
-        .try_to_vec::<f32>()
-        .map_err(|e| Error::InvalidArgument(format!("reading a result: {e:?}")))?;
-    Ok(f64::from(v[0]))
-}
-
 pub fn run(global: &GlobalArgs, a: DistanceArgs) -> Result<()> {
     let (mut pa, mut pb) = (io::read_points(&a.a)?, io::read_points(&a.b)?);
     if a.normalize == NormalizeArg::Hemisphere {
@@ -79,7 +66,7 @@ pub fn run(global: &GlobalArgs, a: DistanceArgs) -> Result<()> {
     }
     let device = global.device()?;
     let start = Instant::now();
-    let (x, y) = (to_tensor(&pa, &device), to_tensor(&pb, &device));
+    let (x, y) = (cloud_tensor(&pa.to_flat(), &device), cloud_tensor(&pb.to_flat(), &device));
     let mut json = serde_json::json!({
         "metric": a.metric.to_possible_value().map(|v| v.get_name().to_string()),
         "points_a": pa.len(),

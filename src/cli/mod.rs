@@ -8,6 +8,7 @@ mod info;
 mod prepare;
 mod progress;
 mod synth;
+mod tensors;
 
 use std::process::ExitCode;
 

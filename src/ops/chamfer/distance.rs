@@ -4,7 +4,8 @@
 use burn::tensor::{Int, Tensor, TensorData};
 
 use super::input::{CloudPair, check_finite_device, check_weights, zero_padding};
-use super::nearest::{gather_points, gathered_distance, search};
+use super::closed_form;
+use super::nearest::{gather_points, gathered_distance, is_host_cpu, search};
 use super::{ChamferOptions, ChamferOutput, ChamferValue};
 use crate::ops::{BatchReduction, PointReduction};
 use crate::{Error, Result};
@@ -37,6 +38,17 @@ const COSINE_EPS: f64 = 1e-6;
 /// with all weights zero the result is zeros of the usual shape; at an exact tie the chosen
 /// neighbour may differ, as may the L1 gradient where a coordinate difference is exactly 0.
 pub fn chamfer_distance(x: Tensor<3>, y: Tensor<3>, options: &ChamferOptions) -> Result<ChamferOutput> {
+    chamfer_distance_with(x, y, options, true)
+}
+
+/// [`chamfer_distance`]; `closed_form: false` keeps the mean and sum reductions on the
+/// general tensor-op path on the CPU backends too (for tests comparing the two).
+pub(super) fn chamfer_distance_with(
+    x: Tensor<3>,
+    y: Tensor<3>,
+    options: &ChamferOptions,
+    closed_form: bool,
+) -> Result<ChamferOutput> {
     const OP: &str = "chamfer_distance";
     let pair = CloudPair::new(OP, &x, &y, options.x_lengths.as_deref(), options.y_lengths.as_deref())?;
     let weights = options.weights.as_deref();
@@ -57,6 +69,9 @@ pub fn chamfer_distance(x: Tensor<3>, y: Tensor<3>, options: &ChamferOptions) ->
         None => None,
     };
 
+    if closed_form && is_host_cpu(&x.device()) && closed_form::applies(options) {
+        return closed_form::chamfer(OP, x, y, &pair, options);
+    }
     let x = zero_padding(x, &pair.x_len);
     let y = zero_padding(y, &pair.y_len);
     let both = !options.single_directional;

@@ -11,6 +11,12 @@ use super::ChamferNorm;
 /// one big item over every core.
 const QUERY_CHUNK: usize = 512;
 
+/// Points per leaf. Measured (release, 16 x 1024 uniform points, both directions, one
+/// thread): 8 -> 8.2 ms, 16 -> 8.7 ms, 32 -> 15.2 ms, 64 -> 19.9 ms; 16 also gives the
+/// fastest 16384-point query. Small leaves win because 3D pruning is cheap and leaf scans
+/// are not.
+const LEAF_SIZE: usize = 16;
+
 /// Point counts in one item of a padded batch.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Padded<'a> {
@@ -34,7 +40,7 @@ pub(super) fn nearest(query: Padded<'_>, reference: Padded<'_>, norm: ChamferNor
     let mut out = vec![0i64; query.lengths.len() * query.p];
     out.par_chunks_mut(query.p).enumerate().for_each(|(b, row)| {
         let points: Vec<[f32; 3]> = reference.item(b).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
-        let tree: ImmutableKdTree<f32, u32, 3, 32> = ImmutableKdTree::new_from_slice(&points);
+        let tree: ImmutableKdTree<f32, u32, 3, LEAF_SIZE> = ImmutableKdTree::new_from_slice(&points);
         let q = query.item(b);
         row[..query.lengths[b]].par_chunks_mut(QUERY_CHUNK).enumerate().for_each(|(c, out)| {
             for (k, slot) in out.iter_mut().enumerate() {

@@ -301,8 +301,10 @@ impl<'a> Auction<'a> {
         (old != NONE).then_some(old)
     }
 
-    /// The best and second best value `-c[i][j] - p[j]` over all columns, with the best column.
-    fn best_two(&mut self, i: usize) -> (f64, u32, f64) {
+    /// The best and second best value `-c[i][j] - p[j]` over row `i`'s candidate columns,
+    /// with the best column; -inf (and `NONE`) where there are too few candidates.
+    #[inline]
+    fn best_candidates(&self, i: usize) -> (f64, u32, f64) {
         let (cols, costs) = self.g.row(i);
         let (mut w1, mut w2, mut j1) = (f64::NEG_INFINITY, f64::NEG_INFINITY, NONE);
         for (&j, &c) in cols.iter().zip(costs) {
@@ -315,6 +317,12 @@ impl<'a> Auction<'a> {
                 }
             }
         }
+        (w1, j1, w2)
+    }
+
+    /// The best and second best value `-c[i][j] - p[j]` over all columns, with the best column.
+    fn best_two(&mut self, i: usize) -> (f64, u32, f64) {
+        let (w1, j1, w2) = self.best_candidates(i);
         if !self.global {
             return (w1, j1, if w2.is_finite() { w2 } else { w1 });
         }
@@ -353,18 +361,7 @@ impl<'a> Auction<'a> {
         // are at most the next entry (or the last, which bounds everything not listed).
         self.outside[i] = found[learned].0.max(evicted);
         let next = found[(learned + 1).min(LEARN)].0;
-        let (cols, costs) = self.g.row(i);
-        let (mut w1, mut w2, mut j1) = (f64::NEG_INFINITY, f64::NEG_INFINITY, NONE);
-        for (&j, &c) in cols.iter().zip(costs) {
-            let w = -c - self.prices[j as usize];
-            if w > w2 {
-                if w > w1 {
-                    (w2, w1, j1) = (w1, w, j);
-                } else {
-                    w2 = w;
-                }
-            }
-        }
+        let (w1, j1, w2) = self.best_candidates(i);
         let (o, jo) = found[learned];
         let next = next.max(evicted);
         // An outside column beats every candidate only when the row is full (else it was

@@ -1,6 +1,7 @@
 //! Tests of the Chamfer ops against references this code did not produce: /work/shared/refdata
 //! (PyTorch / SciPy), a naive O(NM) implementation, central finite differences, closed forms.
 
+mod closed_form;
 mod errors;
 mod finite_diff;
 mod fscore;
