@@ -73,17 +73,20 @@ impl BatchReduction {
         Ok(match self {
             BatchReduction::None => values,
             BatchReduction::Sum => values.sum(),
-            BatchReduction::Mean => {
-                let div = match weights {
-                    None => b as f64,
-                    Some(w) => match w.iter().map(|&v| f64::from(v)).sum::<f64>() {
-                        s if s > 0.0 => s,
-                        _ => 1.0,
-                    },
-                };
-                values.sum().div_scalar(div)
-            }
+            BatchReduction::Mean => values.sum().div_scalar(Self::mean_divisor(b, weights)),
         })
+    }
+
+    /// What the batch mean divides the sum of `b` per-item values by: `b`, or with weights
+    /// their sum (1 when they are all zero, pytorch3d's convention).
+    pub fn mean_divisor(b: usize, weights: Option<&[f32]>) -> f64 {
+        match weights {
+            None => b as f64,
+            Some(w) => match w.iter().map(|&v| f64::from(v)).sum::<f64>() {
+                s if s > 0.0 => s,
+                _ => 1.0,
+            },
+        }
     }
 }
 

@@ -10,14 +10,14 @@
 //! The other options (max and per-point values, normals) take the general path.
 //! Second derivatives through this output are zero (pytorch3d's Chamfer has none either).
 
-use burn::tensor::{Int, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use rayon::prelude::*;
 
-use super::input::{CloudPair, check_finite_host, zero_padding};
-use super::kdtree::{self, Padded};
+use super::input::{CloudPair, read_host, zero_padding};
+use super::nearest::{index_tensor, search_host};
 use super::{ChamferNorm, ChamferOptions, ChamferOutput, ChamferValue};
 use crate::ops::{BatchReduction, PointReduction};
-use crate::{Error, Result};
+use crate::Result;
 
 /// Whether [`chamfer`] can compute these options.
 pub(super) fn applies(options: &ChamferOptions) -> bool {
@@ -36,21 +36,11 @@ pub(super) fn chamfer(
     let (device, dtype) = (x.device(), x.dtype());
     let x = zero_padding(x, &pair.x_len);
     let y = zero_padding(y, &pair.y_len);
-    let xs = read_f64(op, &x)?;
-    let ys = read_f64(op, &y)?;
+    // f64 for the sums and gradients (f64 inputs keep their precision), f32 for the trees.
+    let xs = read_host::<f64, 3>(op, x.clone())?;
+    let ys = read_host::<f64, 3>(op, y.clone())?;
     let (xf, yf): (Vec<f32>, Vec<f32>) = (xs.iter().map(|&v| v as f32).collect(), ys.iter().map(|&v| v as f32).collect());
-    check_finite_host(op, "x", &xf, pair.n, &pair.x_len)?;
-    check_finite_host(op, "y", &yf, pair.m, &pair.y_len)?;
-
-    let both = !options.single_directional;
-    let xp = Padded { data: &xf, p: pair.n, lengths: &pair.x_len };
-    let yp = Padded { data: &yf, p: pair.m, lengths: &pair.y_len };
-    let (idx_xy, idx_yx) = if both {
-        let (xy, yx) = rayon::join(|| kdtree::nearest(xp, yp, options.norm), || kdtree::nearest(yp, xp, options.norm));
-        (xy, Some(yx))
-    } else {
-        (kdtree::nearest(xp, yp, options.norm), None)
-    };
+    let (idx_xy, idx_yx) = search_host(op, &xf, &yf, pair, options.norm, !options.single_directional)?;
 
     let terms = Terms::compute(&xs, &ys, &idx_xy, idx_yx.as_deref(), pair, options);
     let (values, scale) = terms.reduce(pair.b, options);
@@ -73,12 +63,11 @@ pub(super) fn chamfer(
     } else {
         value
     };
-    let to_tensor = |v: Vec<i64>, p: usize| Tensor::<2, Int>::from_data(TensorData::new(v, [pair.b, p]), &device);
     Ok(ChamferOutput {
         distance: ChamferValue::Reduced(distance),
         normals: None,
-        idx_xy: to_tensor(idx_xy, pair.n),
-        idx_yx: idx_yx.map(|v| to_tensor(v, pair.m)),
+        idx_xy: index_tensor(idx_xy, pair.b, &device),
+        idx_yx: idx_yx.map(|v| index_tensor(v, pair.b, &device)),
     })
 }
 
@@ -142,13 +131,7 @@ impl Terms {
             BatchReduction::None => (self.per_item.clone(), 1.0),
             BatchReduction::Sum => (vec![self.per_item.iter().sum()], 1.0),
             BatchReduction::Mean => {
-                let div = match &options.weights {
-                    None => b as f64,
-                    Some(w) => match w.iter().map(|&v| f64::from(v)).sum::<f64>() {
-                        s if s > 0.0 => s,
-                        _ => 1.0,
-                    },
-                };
+                let div = BatchReduction::mean_divisor(b, options.weights.as_deref());
                 (vec![self.per_item.iter().sum::<f64>() / div], 1.0 / div)
             }
         }
@@ -182,13 +165,4 @@ fn one_direction(
         }
     }
     sum
-}
-
-fn read_f64(op: &'static str, t: &Tensor<3>) -> Result<Vec<f64>> {
-    t.clone()
-        .inner()
-        .try_into_data_as::<f64>()
-        .map_err(|e| Error::shape(op, format!("could not read the tensor back from the device: {e:?}")))?
-        .try_into_vec::<f64>()
-        .map_err(|e| Error::shape(op, format!("unexpected tensor data: {e:?}")))
 }

@@ -1,6 +1,6 @@
 //! Validation of a pair of padded point clouds, shared by every public fn of this module.
 
-use burn::tensor::{Bool, Device, Tensor, TensorData};
+use burn::tensor::{Bool, Device, Element, Tensor, TensorData};
 
 use crate::{Error, Result};
 
@@ -122,12 +122,12 @@ pub(super) fn zero_padding(t: Tensor<3>, lengths: &[usize]) -> Tensor<3> {
     t.mask_fill(mask, 0.0)
 }
 
-/// Reads a float tensor to the host as f32 (whatever its float dtype).
-pub(super) fn read_f32<const D: usize>(op: &'static str, t: Tensor<D>) -> Result<Vec<f32>> {
+/// Reads a float tensor to the host as `E` (f32 or f64, whatever its float dtype).
+pub(super) fn read_host<E: Element, const D: usize>(op: &'static str, t: Tensor<D>) -> Result<Vec<E>> {
     t.inner()
-        .try_into_data_as::<f32>()
+        .try_into_data_as::<E>()
         .map_err(|e| Error::shape(op, format!("could not read the tensor back from the device: {e:?}")))?
-        .try_into_vec::<f32>()
+        .try_into_vec::<E>()
         .map_err(|e| Error::shape(op, format!("unexpected tensor data: {e:?}")))
 }
 
@@ -162,7 +162,7 @@ pub(super) fn check_finite_device(op: &'static str, name: &str, t: &Tensor<3>, l
         .map_err(|e| Error::shape(op, format!("unexpected tensor data: {e:?}")))?;
     if bad.first().is_some_and(|&v| v != 0) {
         let p = t.dims()[1];
-        check_finite_host(op, name, &read_f32(op, t.clone())?, p, lengths)?;
+        check_finite_host(op, name, &read_host::<f32, 3>(op, t.clone())?, p, lengths)?;
         // The device saw a bad value the host copy did not: still refuse.
         return Err(Error::shape(op, format!("{name} has a non-finite coordinate")));
     }

@@ -4,7 +4,7 @@
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::ChamferNorm;
-use super::input::{CloudPair, check_finite_device, check_finite_host, padding_mask, read_f32, zero_padding};
+use super::input::{CloudPair, check_finite_device, check_finite_host, padding_mask, read_host, zero_padding};
 use super::kdtree::{self, Padded};
 use super::tiled::{self, TILE_BUDGET};
 use crate::Result;
@@ -67,20 +67,10 @@ pub(super) fn search(
 ) -> Result<(Tensor<2, Int>, Option<Tensor<2, Int>>)> {
     let device = x.device();
     if is_host_cpu(&device) {
-        let xs = read_f32(op, x.clone())?;
-        let ys = read_f32(op, y.clone())?;
-        check_finite_host(op, "x", &xs, pair.n, &pair.x_len)?;
-        check_finite_host(op, "y", &ys, pair.m, &pair.y_len)?;
-        let xp = Padded { data: &xs, p: pair.n, lengths: &pair.x_len };
-        let yp = Padded { data: &ys, p: pair.m, lengths: &pair.y_len };
-        let (xy, yx) = if both {
-            let (xy, yx) = rayon::join(|| kdtree::nearest(xp, yp, norm), || kdtree::nearest(yp, xp, norm));
-            (xy, Some(yx))
-        } else {
-            (kdtree::nearest(xp, yp, norm), None)
-        };
-        let to_tensor = |v: Vec<i64>, p: usize| Tensor::<2, Int>::from_data(TensorData::new(v, [pair.b, p]), &device);
-        Ok((to_tensor(xy, pair.n), yx.map(|v| to_tensor(v, pair.m))))
+        let xs = read_host::<f32, 3>(op, x.clone())?;
+        let ys = read_host::<f32, 3>(op, y.clone())?;
+        let (xy, yx) = search_host(op, &xs, &ys, pair, norm, both)?;
+        Ok((index_tensor(xy, pair.b, &device), yx.map(|v| index_tensor(v, pair.b, &device))))
     } else {
         let (xi, yi) = (x.clone().inner(), y.clone().inner());
         check_finite_device(op, "x", &xi, &pair.x_len)?;
@@ -89,6 +79,35 @@ pub(super) fn search(
         let yx = both.then(|| tiled::nearest(yi, xi, &pair.swapped(), norm, TILE_BUDGET));
         Ok((xy, yx))
     }
+}
+
+/// [`search`] on host copies `xs [B, N, 3]`, `ys [B, M, 3]` (row major, padding zeroed):
+/// checks the used coordinates are finite, then runs the KD-tree searches, both directions
+/// in parallel. Indices as in [`kdtree::nearest`].
+pub(super) fn search_host(
+    op: &'static str,
+    xs: &[f32],
+    ys: &[f32],
+    pair: &CloudPair,
+    norm: ChamferNorm,
+    both: bool,
+) -> Result<(Vec<i64>, Option<Vec<i64>>)> {
+    check_finite_host(op, "x", xs, pair.n, &pair.x_len)?;
+    check_finite_host(op, "y", ys, pair.m, &pair.y_len)?;
+    let xp = Padded { data: xs, p: pair.n, lengths: &pair.x_len };
+    let yp = Padded { data: ys, p: pair.m, lengths: &pair.y_len };
+    Ok(if both {
+        let (xy, yx) = rayon::join(|| kdtree::nearest(xp, yp, norm), || kdtree::nearest(yp, xp, norm));
+        (xy, Some(yx))
+    } else {
+        (kdtree::nearest(xp, yp, norm), None)
+    })
+}
+
+/// Host indices `[B * P]` as a `[B, P]` tensor on `device`.
+pub(super) fn index_tensor(idx: Vec<i64>, b: usize, device: &Device) -> Tensor<2, Int> {
+    let p = idx.len() / b;
+    Tensor::from_data(TensorData::new(idx, [b, p]), device)
 }
 
 /// `t [B, P, C]` gathered at `idx [B, Q]` along the points: `[B, Q, C]`, differentiable in `t`.
