@@ -6,7 +6,7 @@ use std::hint::black_box;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use deformnet::backend::{self, BackendKind};
-use deformnet::geometry::Vec3;
+use deformnet::geometry::vec3s_from_flat as points;
 use deformnet::ops::BatchReduction;
 use deformnet::ops::emd::{AuctionOptions, EmdMethod, emd_approx, emd_distance, emd_exact, emd_loss, emd_matching};
 
@@ -24,10 +24,6 @@ fn refdata(name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
         Ok((shape, npy.into_vec()?))
     };
     read().map_err(|e| println!("skipped: {path}: {e}")).ok()
-}
-
-fn points(flat: &[f32]) -> Vec<Vec3> {
-    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
 }
 
 pub fn bench(run: &dyn Fn(&str) -> bool) {

@@ -12,7 +12,7 @@ use burn::tensor::Tensor;
 use deformnet::data::cache::{PrepareConfig, ShapeCache, prepare_cache};
 use deformnet::data::synth_dataset::{SynthConfig, write_synthetic};
 use deformnet::data::{Category, IndexOptions, ShapeIndex};
-use deformnet::geometry::PointCloud;
+use deformnet::geometry::{PointCloud, vec3s_from_flat};
 use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance};
 use deformnet::ops::emd::emd_exact;
 use deformnet::ops::ffd::FfdBasis;
@@ -23,7 +23,7 @@ use deformnet::{Error, Result, io};
 
 use super::GlobalArgs;
 use super::progress::Bar;
-use super::tensors::{cloud_tensor, read_f32, scalar, vec3s};
+use super::tensors::{cloud_tensor, read_f32, scalar};
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
@@ -53,7 +53,7 @@ pub struct DemoArgs {
 /// Fits lattice offsets so the deformed template matches the target; returns the deformed points.
 fn fit(a: &DemoArgs, global: &GlobalArgs, template: &[f32], target: &[f32], bar: &Bar) -> Result<Vec<f32>> {
     let device = global.device()?.autodiff();
-    let basis = FfdBasis::from_template(&vec3s(template), [3, 3, 3], &device)?;
+    let basis = FfdBasis::from_template(&vec3s_from_flat(template), [3, 3, 3], &device)?;
     let target = cloud_tensor(target, &device);
     let reg = DeformRegularizerConfig::new().init()?;
     let mut offsets = Tensor::<3>::zeros([1, 64, 3], &device).require_grad();
@@ -91,7 +91,7 @@ fn picture(clouds: [&[f32]; 3], path: &std::path::Path) -> Result<()> {
     let colors = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
     let mut sheet = image::RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
     for (k, (cloud, color)) in clouds.iter().zip(colors).enumerate() {
-        let img = render_points(&vec3s(cloud), &cam, color, 1.5);
+        let img = render_points(&vec3s_from_flat(cloud), &cam, color, 1.5);
         image::imageops::overlay(&mut sheet, &img, 256 * k as i64, 0);
     }
     let mut bytes = Vec::new();
@@ -126,7 +126,7 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         let fitted = fit(&a, global, &template, &target, &bar)?;
         let before = chamfer_of(&template, &target, global)?;
         let after = chamfer_of(&fitted, &target, global)?;
-        let emd = |x: &[f32]| emd_exact(&vec3s(x), &vec3s(&target)).map(|r| r.mean_cost());
+        let emd = |x: &[f32]| emd_exact(&vec3s_from_flat(x), &vec3s_from_flat(&target)).map(|r| r.mean_cost());
         let (emd_before, emd_after) = (emd(&template)?, emd(&fitted)?);
         let dir = a.out.join("fit").join(category.name());
         for (name, pts) in [("template", &template), ("fitted", &fitted), ("target", &target)] {

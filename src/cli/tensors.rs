@@ -2,17 +2,11 @@
 
 use burn::tensor::{Device, Tensor, TensorData};
 
-use deformnet::geometry::Vec3;
 use deformnet::{Error, Result};
 
 /// Flat `x, y, z, ...` coordinates as one `[1, N, 3]` cloud on `device`.
 pub fn cloud_tensor(flat: &[f32], device: &Device) -> Tensor<3> {
     Tensor::from_data(TensorData::new(flat.to_vec(), [1, flat.len() / 3, 3]), device)
-}
-
-/// Flat coordinates as points; a trailing partial point is dropped.
-pub fn vec3s(flat: &[f32]) -> Vec<Vec3> {
-    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
 }
 
 /// Every value of `t`, as f32, row major.

@@ -24,6 +24,12 @@ pub use voxelize::{BOUNDING_CUBE_MARGIN, MAX_VOXEL_RESOLUTION, voxelize, voxeliz
 /// A point or vector in 3D.
 pub type Vec3 = [f32; 3];
 
+/// A flat `[x0, y0, z0, x1, ...]` slice as points; a trailing partial point is dropped.
+/// No validation: [`PointCloud::from_flat`] also checks the length and the values.
+pub fn vec3s_from_flat(flat: &[f32]) -> Vec<Vec3> {
+    flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
 pub(crate) fn check_finite(points: &[Vec3], what: &str) -> crate::Result<()> {
     if let Some(i) = points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
         return Err(crate::Error::Geometry(format!(

@@ -41,7 +41,7 @@ impl PointCloud {
                 flat.len()
             )));
         }
-        Self::new(flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+        Self::new(super::vec3s_from_flat(flat))
     }
 
     pub fn points(&self) -> &[Vec3] {

@@ -94,7 +94,7 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
             scan.vertex_count
         ));
     }
-    let vertices: Vec<[f32; 3]> = m.positions.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+    let vertices = crate::geometry::vec3s_from_flat(&m.positions);
     if let Some(i) = vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
         return Err(format!(
             "vertex {} (1-based, as `f` lines count) has a non-finite coordinate {:?}",

@@ -4,7 +4,7 @@ use std::path::Path;
 
 use super::npy::read_npy_real;
 use super::{PlyFormat, read_obj, read_ply_mesh, read_ply_points, write_npy_f32, write_ply_points};
-use crate::geometry::{PointCloud, TriMesh, Vec3};
+use crate::geometry::{PointCloud, TriMesh, vec3s_from_flat};
 use crate::{Error, Result};
 
 fn extension(path: &Path) -> String {
@@ -33,12 +33,11 @@ pub fn read_points(path: impl AsRef<Path>) -> Result<PointCloud> {
         "ply" => read_ply_points(path),
         "npy" => {
             let a = read_npy_real(path)?;
-            let rows = |d: &[f32]| -> Vec<Vec3> { d.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
             let cloud = match a.shape[..] {
-                [_, 3] => PointCloud::new(rows(&a.data)),
+                [_, 3] => PointCloud::new(vec3s_from_flat(&a.data)),
                 [_, 6] => {
                     let (p, n): (Vec<_>, Vec<_>) = a.data.chunks_exact(6).map(|r| (&r[..3], &r[3..])).unzip();
-                    PointCloud::with_normals(rows(&p.concat()), rows(&n.concat()))
+                    PointCloud::with_normals(vec3s_from_flat(&p.concat()), vec3s_from_flat(&n.concat()))
                 }
                 _ => {
                     return Err(Error::format(

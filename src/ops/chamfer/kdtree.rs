@@ -39,7 +39,7 @@ impl Padded<'_> {
 pub(super) fn nearest(query: Padded<'_>, reference: Padded<'_>, norm: ChamferNorm) -> Vec<i64> {
     let mut out = vec![0i64; query.lengths.len() * query.p];
     out.par_chunks_mut(query.p).enumerate().for_each(|(b, row)| {
-        let points: Vec<[f32; 3]> = reference.item(b).chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect();
+        let points = crate::geometry::vec3s_from_flat(reference.item(b));
         let tree: ImmutableKdTree<f32, u32, 3, LEAF_SIZE> = ImmutableKdTree::new_from_slice(&points);
         let q = query.item(b);
         row[..query.lengths[b]].par_chunks_mut(QUERY_CHUNK).enumerate().for_each(|(c, out)| {

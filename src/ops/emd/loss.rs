@@ -146,7 +146,7 @@ fn check_pair(op: &'static str, x: &Tensor<3>, y: &Tensor<3>) -> Result<[usize; 
 /// The tensor's values as points, `B * N` of them.
 fn points(op: &'static str, t: &Tensor<3>) -> Result<Vec<Vec3>> {
     let flat = t.clone().try_into_vec_as::<f32>().map_err(|e| read_error(op, t, e))?;
-    Ok(flat.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect())
+    Ok(crate::geometry::vec3s_from_flat(&flat))
 }
 
 fn read_error(op: &'static str, t: &Tensor<3>, e: impl std::fmt::Display) -> Error {

@@ -136,7 +136,7 @@ fn read_npy(name: &str) -> npyz::NpyFile<std::io::Cursor<Vec<u8>>> {
 /// An `(N, 3)` float32 refdata array as points.
 pub(crate) fn ref_points(name: &str) -> Vec<Vec3> {
     let v: Vec<f32> = read_npy(name).into_vec().unwrap_or_else(|e| panic!("refdata {name}: {e}"));
-    v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+    crate::geometry::vec3s_from_flat(&v)
 }
 
 pub(crate) fn ref_i64(name: &str) -> Vec<i64> {
