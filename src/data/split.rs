@@ -82,26 +82,16 @@ impl Split {
 
     /// Reads a split file (format in the type's documentation).
     pub fn read(path: impl AsRef<Path>) -> Result<Split> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let mut subsets = HashMap::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
-            if line.is_empty() {
-                continue;
-            }
-            let bad = |m: String| Error::format(path, format!("line {}: {m}", n + 1));
-            let fields: Vec<&str> = line.split_whitespace().collect();
-            if fields.len() != 3 {
-                return Err(bad(format!("expected `<subset> <category> <model id>`, got {} fields", fields.len())));
-            }
+        crate::io::read_table(path.as_ref(), 3, "`<subset> <category> <model id>`", |fields, bad| {
             let subset: Subset = fields[0].parse().map_err(|e: Error| bad(e.to_string()))?;
             let category: Category = fields[1].parse().map_err(|e: Error| bad(e.to_string()))?;
             let key = ShapeKey::new(category, fields[2]);
             if subsets.insert(key.clone(), subset).is_some() {
                 return Err(bad(format!("shape {key} is listed twice")));
             }
-        }
+            Ok(())
+        })?;
         Ok(Split { subsets })
     }
 

@@ -10,6 +10,7 @@ mod obj;
 mod obj_scan;
 mod ply;
 mod points;
+mod table;
 #[cfg(test)]
 mod test_util;
 
@@ -21,3 +22,4 @@ pub use npz::{read_npz_f32, write_npz_f32};
 pub use obj::{FaceMaterials, ObjContents, ObjOptions, read_obj, read_obj_with, write_obj};
 pub use ply::{PlyFormat, read_ply_mesh, read_ply_points, write_ply_mesh, write_ply_points};
 pub use points::{read_mesh, read_points, write_points};
+pub use table::read_table;

@@ -132,26 +132,14 @@ impl PairsTable {
     }
 
     pub fn read(path: impl AsRef<Path>, seed: u64) -> Result<Self> {
-        let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let mut pairs: HashMap<ShapeKey, Vec<ShapeKey>> = HashMap::new();
-        for (n, line) in text.lines().enumerate() {
-            let line = line.split('#').next().unwrap_or("").trim();
-            if line.is_empty() {
-                continue;
-            }
-            let bad = |m: String| Error::format(path, format!("line {}: {m}", n + 1));
-            let f: Vec<&str> = line.split_whitespace().collect();
-            if f.len() != 4 {
-                return Err(bad(format!(
-                    "expected `<target category> <target id> <template category> <template id>`, got {} fields",
-                    f.len()
-                )));
-            }
+        let usage = "`<target category> <target id> <template category> <template id>`";
+        crate::io::read_table(path.as_ref(), 4, usage, |f, bad| {
             let tc: Category = f[0].parse().map_err(|e: Error| bad(e.to_string()))?;
             let mc: Category = f[2].parse().map_err(|e: Error| bad(e.to_string()))?;
             pairs.entry(ShapeKey::new(tc, f[1])).or_default().push(ShapeKey::new(mc, f[3]));
-        }
+            Ok(())
+        })?;
         Ok(PairsTable { seed, pairs })
     }
 
