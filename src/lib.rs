@@ -17,4 +17,7 @@ pub mod ops;
 pub mod progress;
 pub mod render;
 
+#[cfg(test)]
+mod testing;
+
 pub use error::{Error, Result};

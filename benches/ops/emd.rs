@@ -12,7 +12,7 @@ use deformnet::ops::emd::{AuctionOptions, EmdMethod, emd_approx, emd_distance, e
 
 use super::timing::time_case;
 
-const REFDATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata");
+const REFDATA: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/refdata");
 
 /// A refdata `.npy` of float32 points, flattened; `None` (with a note) if it cannot be read.
 fn refdata(name: &str) -> Option<(Vec<usize>, Vec<f32>)> {

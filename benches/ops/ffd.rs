@@ -1,4 +1,4 @@
-//! FFD benchmarks. References (PyTorch 2.15 CPU, /work/shared/refdata/README.md, median ms):
+//! FFD benchmarks. References (PyTorch 2.15 CPU, tests/refdata/README.md, median ms):
 //! B16x1024 fwd+bwd with the basis precomputed 0.86 (our target <= 0.9 on CPU), basis built
 //! every call 3.8; 1x16384 precomputed 0.92; 1x1,000,000 precomputed 190.
 

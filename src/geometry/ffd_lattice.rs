@@ -2,7 +2,7 @@
 //! the control lattice over a template's bounding box and the Bernstein basis of points in it.
 //!
 //! Pure geometry, no tensors: the data pipeline precomputes the basis of each template once
-//! and `ops::ffd` turns it into a tensor. Conventions (shared with /work/shared/refdata):
+//! and `ops::ffd` turns it into a tensor. Conventions (shared with tests/refdata):
 //! - `(s, t, u) = (p - bbmin) / (bbmax - bbmin)` per axis;
 //! - control point `P_ijk = bbmin + (i/l, j/m, k/n) * (bbmax - bbmin)` for degree `(l, m, n)`;
 //! - flattened control index `c = i*(m+1)*(n+1) + j*(n+1) + k`;

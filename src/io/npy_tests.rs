@@ -1,9 +1,7 @@
 use super::*;
 use crate::io::test_util::{assert_format_err, assert_io_err, put};
 
-fn refdata(name: &str) -> std::path::PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata")).join(name)
-}
+use crate::testing::refdata;
 
 #[test]
 fn reads_reference_arrays() {

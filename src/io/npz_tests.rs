@@ -3,20 +3,16 @@ use crate::io::test_util::{assert_format_err, assert_io_err, put};
 
 #[test]
 fn reads_reference_weights() {
-    let p = Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../shared/refdata/net_init_weights.npz"
-    ));
-    let arrays = read_npz_f32(p).unwrap();
+    let arrays = read_npz_f32(crate::testing::refdata("netsmall_init_weights.npz")).unwrap();
     let c1 = arrays
         .iter()
         .find(|(k, _)| k == "img.c1.weight")
         .expect("img.c1.weight");
-    assert_eq!(c1.1.shape, [32, 3, 3, 3]);
+    assert_eq!(c1.1.shape, [8, 3, 3, 3]);
     assert!(arrays.iter().any(|(k, a)| k == "head.bias" && a.shape == [3]));
     // The README gives the parameter count of the reference network.
     let total: usize = arrays.iter().map(|(_, a)| a.data.len()).sum();
-    assert_eq!(total, 3_681_987);
+    assert_eq!(total, 235_251);
     assert!(
         arrays
             .iter()

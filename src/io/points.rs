@@ -117,13 +117,9 @@ mod tests {
     #[test]
     fn reads_reference_points_and_meshes() {
         // (1, 16384, 3) is not N x 3: the error says which shapes are accepted.
-        let p = Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/../shared/refdata/chamfer_16384_x.npy"
-        ));
-        assert_format_err(read_points(p), p, &["N x 3", "[1, 16384, 3]"]);
-        let p = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata/emd_1024_x.npy"));
-        let cloud = read_points(p).unwrap();
+        let p = crate::testing::refdata("chamfer_16384_x.npy");
+        assert_format_err(read_points(&p), &p, &["N x 3", "[1, 16384, 3]"]);
+        let cloud = read_points(crate::testing::refdata("emd_1024_x.npy")).unwrap();
         assert_eq!(cloud.len(), 1024);
 
         let dir = tempfile::tempdir().unwrap();

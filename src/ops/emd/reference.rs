@@ -124,9 +124,7 @@ pub(crate) fn grid_cloud(n: usize, seed: u64) -> Vec<Vec3> {
     (0..n).map(|_| [0, 1, 2].map(|_| rng.random_range(0..3) as f32 * 0.5)).collect()
 }
 
-pub(crate) fn refdata(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata")).join(name)
-}
+pub(crate) use crate::testing::refdata;
 
 fn read_npy(name: &str) -> npyz::NpyFile<std::io::Cursor<Vec<u8>>> {
     let bytes = std::fs::read(refdata(name)).unwrap_or_else(|e| panic!("refdata {name}: {e}"));

@@ -12,8 +12,9 @@ fn ndarray() -> Device {
 }
 
 fn refdata(name: &str) -> (Vec<usize>, Vec<f32>) {
-    let path = format!("{}/../shared/refdata/{name}.npy", env!("CARGO_MANIFEST_DIR"));
-    let file = std::fs::File::open(&path).unwrap_or_else(|e| panic!("{path}: {e}"));
+    let path = crate::testing::refdata(&format!("{name}.npy"));
+    let path = path.display();
+    let file = std::fs::File::open(path.to_string()).unwrap_or_else(|e| panic!("{path}: {e}"));
     let npy = npyz::NpyFile::new(std::io::BufReader::new(file)).unwrap_or_else(|e| panic!("{path}: {e}"));
     let shape = npy.shape().iter().map(|&d| d as usize).collect();
     (shape, npy.into_vec::<f32>().unwrap_or_else(|e| panic!("{path}: {e}")))

@@ -1,4 +1,4 @@
-//! Tests of the Chamfer ops against references this code did not produce: /work/shared/refdata
+//! Tests of the Chamfer ops against references this code did not produce: tests/refdata
 //! (PyTorch / SciPy), a naive O(NM) implementation, central finite differences, closed forms.
 
 mod closed_form;
@@ -47,9 +47,7 @@ pub(super) fn poison_padding(data: &mut [f64], p: usize, lengths: &[usize], valu
     }
 }
 
-pub(super) fn refdata(name: &str) -> std::path::PathBuf {
-    std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/refdata")).join(name)
-}
+pub(super) use crate::testing::refdata;
 
 /// A `.npy` file of the reference data: its shape and values.
 pub(super) fn read_npy<T: npyz::Deserialize>(name: &str) -> (Vec<usize>, Vec<T>) {

@@ -1,4 +1,4 @@
-//! /work/shared/refdata `chamfer_*`: per-item values (f64 reference), nearest-neighbour indices
+//! tests/refdata `chamfer_*`: per-item values (f64 reference), nearest-neighbour indices
 //! and the gradients of the batch-mean CD, computed by PyTorch / SciPy.
 
 use burn::tensor::{DType, Device};
