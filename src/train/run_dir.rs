@@ -1,0 +1,167 @@
+//! A run folder's own files beside its checkpoints: the configuration it was started with
+//! (`config.json`) and the metrics log (`metrics.jsonl`).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::{Error, Result};
+
+pub const CONFIG_FILE: &str = "config.json";
+pub const METRICS_FILE: &str = "metrics.jsonl";
+
+/// Records `config` in `run_dir/config.json`, or checks that a resumed run has the same one.
+///
+/// A run started with another configuration is an error that names every differing field
+/// (`model.channels: [8, 16] vs [4, 8]`): its checkpoints would not load, or would train
+/// something else than asked.
+pub fn record_config<C: Serialize>(run_dir: &Path, config: &C) -> Result<()> {
+    let path = run_dir.join(CONFIG_FILE);
+    let wanted = serde_json::to_value(config)
+        .map_err(|e| Error::InvalidArgument(format!("cannot serialize the run configuration: {e}")))?;
+    match std::fs::read(&path) {
+        Ok(bytes) => {
+            let found: Value = serde_json::from_slice(&bytes)
+                .map_err(|e| Error::format(&path, format!("not a run configuration: {e}")))?;
+            let mut diffs = Vec::new();
+            differences("", &found, &wanted, &mut diffs);
+            if diffs.is_empty() {
+                Ok(())
+            } else {
+                Err(Error::format(
+                    &path,
+                    format!(
+                        "the run was started with another configuration (recorded vs requested): {}",
+                        diffs.join("; ")
+                    ),
+                ))
+            }
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            let text = serde_json::to_vec_pretty(&wanted).expect("a JSON value serializes");
+            crate::io::write_atomic_bytes(&path, &text)
+        }
+        Err(e) => Err(Error::io(&path, e)),
+    }
+}
+
+fn differences(at: &str, found: &Value, wanted: &Value, out: &mut Vec<String>) {
+    match (found, wanted) {
+        (Value::Object(f), Value::Object(w)) => {
+            let mut keys: Vec<&String> = f.keys().chain(w.keys()).collect();
+            keys.sort();
+            keys.dedup();
+            for k in keys {
+                let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
+                match (f.get(k), w.get(k)) {
+                    (Some(a), Some(b)) => differences(&path, a, b, out),
+                    (Some(a), None) => out.push(format!("{path}: {a} vs absent")),
+                    (None, Some(b)) => out.push(format!("{path}: absent vs {b}")),
+                    (None, None) => {}
+                }
+            }
+        }
+        (a, b) if a != b => out.push(format!("{}: {a} vs {b}", if at.is_empty() { "(root)" } else { at })),
+        _ => {}
+    }
+}
+
+/// The append-only metrics log of a run, one JSON object per line, each with a `step`.
+#[derive(Debug, Clone)]
+pub struct MetricsLog {
+    path: PathBuf,
+}
+
+impl MetricsLog {
+    /// Opens `run_dir/metrics.jsonl` for a run that continues after `resumed_step` (0 for a new run):
+    /// lines from after that step, written by a run that went on past its last checkpoint, are
+    /// dropped so that the log tells one consistent story.
+    pub fn open(run_dir: &Path, resumed_step: u64) -> Result<Self> {
+        let path = run_dir.join(METRICS_FILE);
+        let text = match std::fs::read_to_string(&path) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => String::new(),
+            Err(e) => return Err(Error::io(&path, e)),
+        };
+        let kept: Vec<&str> = text
+            .lines()
+            .filter(|l| {
+                let step = serde_json::from_str::<Value>(l).ok().and_then(|v| v.get("step")?.as_u64());
+                step.is_some_and(|s| s <= resumed_step)
+            })
+            .collect();
+        let mut body = kept.join("\n");
+        if !body.is_empty() {
+            body.push('\n');
+        }
+        crate::io::write_atomic_bytes(&path, body.as_bytes())?;
+        Ok(MetricsLog { path })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Appends one record (an object with a `step` field).
+    pub fn append<R: Serialize>(&self, record: &R) -> Result<()> {
+        let line = serde_json::to_string(record)
+            .map_err(|e| Error::InvalidArgument(format!("cannot serialize a metrics record: {e}")))?;
+        let mut f = std::fs::OpenOptions::new()
+            .append(true)
+            .create(true)
+            .open(&self.path)
+            .map_err(|e| Error::io(&self.path, e))?;
+        writeln!(f, "{line}").map_err(|e| Error::io(&self.path, e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Serialize)]
+    struct Cfg {
+        lr: f64,
+        model: Inner,
+    }
+    #[derive(Serialize)]
+    struct Inner {
+        channels: Vec<u32>,
+        skips: bool,
+    }
+
+    #[test]
+    fn config_mismatch_names_each_differing_field() {
+        let dir = tempfile::tempdir().unwrap();
+        let a = Cfg { lr: 5e-4, model: Inner { channels: vec![8, 16], skips: true } };
+        record_config(dir.path(), &a).unwrap();
+        record_config(dir.path(), &a).unwrap();
+        let b = Cfg { lr: 5e-4, model: Inner { channels: vec![4, 8], skips: false } };
+        let e = record_config(dir.path(), &b).unwrap_err().to_string();
+        assert!(e.contains("config.json"), "{e}");
+        assert!(e.contains("model.channels: [8,16] vs [4,8]"), "{e}");
+        assert!(e.contains("model.skips: true vs false"), "{e}");
+        assert!(!e.contains("lr"), "{e}");
+    }
+
+    #[test]
+    fn resumed_log_drops_lines_after_the_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let log = MetricsLog::open(dir.path(), 0).unwrap();
+        for step in [10u64, 20, 30] {
+            log.append(&serde_json::json!({"step": step, "loss": 1.0 / step as f64})).unwrap();
+        }
+        let log = MetricsLog::open(dir.path(), 20).unwrap();
+        log.append(&serde_json::json!({"step": 30, "loss": 0.5})).unwrap();
+        let text = std::fs::read_to_string(log.path()).unwrap();
+        let steps: Vec<u64> =
+            text.lines().map(|l| serde_json::from_str::<Value>(l).unwrap()["step"].as_u64().unwrap()).collect();
+        assert_eq!(steps, [10, 20, 30]);
+        assert!(
+            text.ends_with("\"loss\":0.5,\"step\":30}\n") || text.ends_with("\"step\":30,\"loss\":0.5}\n"),
+            "{text}"
+        );
+    }
+}
