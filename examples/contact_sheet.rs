@@ -49,7 +49,7 @@ fn main() -> deformnet::Result<()> {
     println!("render_mesh of the {} shapes: median {:.3} ms", render_ms.len(), render_ms[render_ms.len() / 2]);
 
     // The speed target: one 137 x 137 view of a mesh of about 5k faces.
-    let sphere = uv_sphere([0.0; 3], 0.45, 50, 50);
+    let sphere = uv_sphere([0.0; 3], 0.45, 50, 50).unwrap();
     let mut times: Vec<f64> = (0..25)
         .map(|_| {
             let t = Instant::now();

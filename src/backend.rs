@@ -133,7 +133,7 @@ fn wgpu_device(index: Option<usize>) -> Result<Device> {
         None => DeviceKind::DefaultDevice,
         Some(i) => {
             let a = adapters.get(i).ok_or_else(|| {
-                err(format!("--device {i} is out of range: {} adapter(s) found", adapters.len()))
+                err(format!("adapter index {i} is out of range: {} adapter(s) found", adapters.len()))
             })?;
             let nth = adapters[..i].iter().filter(|b| b.device_type == a.device_type).count();
             match a.device_type.as_str() {
@@ -180,7 +180,6 @@ pub fn test_wgpu_device() -> Option<Device> {
         }
     }
 }
-
 
 #[cfg(test)]
 mod tests {
@@ -257,8 +256,15 @@ mod cross_backend {
                         let o = ((co * S + z) * S + y) * S + x;
                         let mut acc = c.b[co] as f64;
                         for ci in 0..C_IN {
-                            for (kz, ky, kx) in (0..K).flat_map(|a| (0..K).flat_map(move |b| (0..K).map(move |e| (a, b, e)))) {
-                                let src = at(ci, z as isize + kz as isize - 1, y as isize + ky as isize - 1, x as isize + kx as isize - 1);
+                            for (kz, ky, kx) in
+                                (0..K).flat_map(|a| (0..K).flat_map(move |b| (0..K).map(move |e| (a, b, e))))
+                            {
+                                let src = at(
+                                    ci,
+                                    z as isize + kz as isize - 1,
+                                    y as isize + ky as isize - 1,
+                                    x as isize + kx as isize - 1,
+                                );
                                 if let Some(i) = src {
                                     let wv = c.w[(((co * C_IN + ci) * K + kz) * K + ky) * K + kx] as f64;
                                     acc += wv * c.x[i] as f64;

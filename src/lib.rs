@@ -2,11 +2,20 @@
 //! free-form deformation (Kurenkov et al., 2017), on burn 0.22.
 //!
 //! Layers, lowest first (each imports only from those below it):
-//! - [`geometry`]: point clouds, triangle meshes, sampling, voxelization, normalization.
-//! - [`io`]: OBJ, PLY, binvox, images, `.npy`.
-//! - [`ops`]: differentiable FFD, Chamfer and EMD on burn tensors.
-//! - [`render`] and [`data`]: the software renderer, dataset layouts and the synthetic generator.
-//! - [`backend`]: picking a burn [`Device`](burn::tensor::Device) at run time.
+//! - [`geometry`]: point clouds, triangle meshes, sampling, voxelization, normalization, the FFD lattice.
+//! - [`io`] (OBJ, PLY, binvox, images, `.npy`/`.npz`, atomic writes) and [`render`] (the software
+//!   rasterizer and the 3D-R2N2 camera), both on top of `geometry`.
+//! - [`ops`]: differentiable FFD, Chamfer, EMD and the deformation regularizers on burn tensors
+//!   (on `geometry`, and `io` for cached EMD correspondences), and reading tensors back to the host
+//!   ([`ops::host`]).
+//! - [`data`]: ShapeNet / 3D-R2N2 layouts, the procedural generator ([`data::synth`]), the
+//!   preprocessing cache and training batches (on `io`, `render` and `geometry`).
+//! - [`train`]: what training loops share: checkpoints that resume exactly, the run folder's
+//!   configuration record and metrics log.
+//!
+//! Leaves that any layer may use: [`error`] (the one error enum), [`progress`] (the callback long
+//! jobs report through) and [`backend`] (which burn [`Device`](burn::tensor::Device) to run on; the
+//! library takes a `&Device`, only the binary picks one).
 
 pub mod backend;
 pub mod data;
@@ -16,6 +25,7 @@ pub mod io;
 pub mod ops;
 pub mod progress;
 pub mod render;
+pub mod train;
 
 #[cfg(test)]
 mod testing;

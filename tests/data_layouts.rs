@@ -10,8 +10,8 @@ use burn::prelude::*;
 use deformnet::data::batch::{
     DatasetConfig, LoaderConfig, RandomSameCategory, ShapeViewDataset, ShapeViewLoader, TemplatePool,
 };
-use deformnet::data::cache::{PrepareConfig, ShapeCache, VoxelSource, prepare_cache};
-use deformnet::data::synth_dataset::{SynthConfig, write_synthetic};
+use deformnet::data::cache::{ExistingFiles, PrepareConfig, SampleSet, ShapeCache, VoxelSource, prepare_cache};
+use deformnet::data::synth::{SynthConfig, write_synthetic};
 use deformnet::data::{Category, DatasetRoots, IndexOptions, ShapeIndex, ShapeKey, ShapeNetVersion, Split, Subset};
 use deformnet::progress::Progress;
 
@@ -323,9 +323,9 @@ fn prepare_builds_a_valid_resumable_cache() {
     let index = ShapeIndex::scan(&tree.roots(), &IndexOptions::default(), &Warnings::default()).unwrap();
     let cache_dir = tree.root.join("cache");
     let config = small_prepare();
-    let cache = ShapeCache::create(&cache_dir, &config, false).unwrap();
+    let cache = ShapeCache::create(&cache_dir, &config, ExistingFiles::Reuse).unwrap();
     let warnings = Warnings::default();
-    let summary = prepare_cache(&index, &cache, false, &warnings).unwrap();
+    let summary = prepare_cache(&index, &cache, ExistingFiles::Reuse, &warnings).unwrap();
     assert_eq!(summary.prepared, index.len() - 1);
     assert_eq!(summary.skipped.len(), 1);
     assert_eq!(summary.skipped[0].key, key(Category::Bench, "broken"));
@@ -376,12 +376,12 @@ fn prepare_builds_a_valid_resumable_cache() {
     }
 
     // Resume: everything valid is kept; a corrupted file is rebuilt identically.
-    let again = prepare_cache(&index, &cache, false, &Warnings::default()).unwrap();
+    let again = prepare_cache(&index, &cache, ExistingFiles::Reuse, &Warnings::default()).unwrap();
     assert_eq!((again.prepared, again.reused), (0, index.len() - 1));
     let car_a = key(Category::Car, "car_a");
     let before = cache.read(&car_a).unwrap();
     std::fs::write(cache.entry_path(&car_a), b"truncated").unwrap();
-    let third = prepare_cache(&index, &cache, false, &Warnings::default()).unwrap();
+    let third = prepare_cache(&index, &cache, ExistingFiles::Reuse, &Warnings::default()).unwrap();
     assert_eq!((third.prepared, third.reused), (1, index.len() - 2));
     assert_eq!(cache.read(&car_a).unwrap(), before, "same seed, same arrays");
 }
@@ -393,8 +393,8 @@ fn batches_have_the_documented_shapes_and_ranges() {
     let tree = write_tree();
     let options = IndexOptions { require_renderings: true, ..IndexOptions::default() };
     let index = ShapeIndex::scan(&tree.roots(), &options, &Warnings::default()).unwrap();
-    let cache = ShapeCache::create(tree.root.join("cache"), &PrepareConfig::default(), false).unwrap();
-    prepare_cache(&index, &cache, false, &Warnings::default()).unwrap();
+    let cache = ShapeCache::create(tree.root.join("cache"), &PrepareConfig::default(), ExistingFiles::Reuse).unwrap();
+    prepare_cache(&index, &cache, ExistingFiles::Reuse, &Warnings::default()).unwrap();
     let split = Split::r2n2(&index, 0.8).unwrap();
     let train = split.select(&index, Subset::Train);
     let (pool, pool_skipped) = TemplatePool::cached(&train, &cache);
@@ -453,7 +453,7 @@ fn batches_have_the_documented_shapes_and_ranges() {
             if t.category == Category::Chair {
                 assert_ne!(tpl, t, "other train chairs exist");
             }
-            assert_eq!(&targets[i * 3072..(i + 1) * 3072], &cache.read_points(t, false).unwrap()[..]);
+            assert_eq!(&targets[i * 3072..(i + 1) * 3072], &cache.read_points(t, SampleSet::Sparse).unwrap()[..]);
         }
     }
     // car_c's only view is not an image: left out and reported; the other 6 arrive.
@@ -491,7 +491,7 @@ fn batches_have_the_documented_shapes_and_ranges() {
     .unwrap();
     let left_out: Vec<String> = skipped.iter().map(|s| s.to_string()).collect();
     assert_eq!(left_out.len(), 1, "{left_out:?}");
-    assert!(left_out[0].contains("car_a") && left_out[0].contains("deformnet prepare"), "{left_out:?}");
+    assert!(left_out[0].contains("car_a") && left_out[0].contains("prepare the cache"), "{left_out:?}");
 }
 
 #[test]
@@ -499,8 +499,8 @@ fn unreadable_and_odd_sized_views_are_handled() {
     let tree = write_tree();
     let options = IndexOptions { require_renderings: true, ..IndexOptions::default() };
     let index = ShapeIndex::scan(&tree.roots(), &options, &Warnings::default()).unwrap();
-    let cache = ShapeCache::create(tree.root.join("cache"), &small_prepare(), false).unwrap();
-    prepare_cache(&index, &cache, false, &Warnings::default()).unwrap();
+    let cache = ShapeCache::create(tree.root.join("cache"), &small_prepare(), ExistingFiles::Reuse).unwrap();
+    prepare_cache(&index, &cache, ExistingFiles::Reuse, &Warnings::default()).unwrap();
     let records: Vec<_> = index.records().iter().filter(|r| r.key.id == "chair_e" || r.key.id == "car_b").collect();
     let pool = TemplatePool::new(records.iter().map(|r| r.key.clone()).collect());
     let warnings = Arc::new(Warnings::default());

@@ -9,8 +9,8 @@
 use std::path::PathBuf;
 
 use burn::tensor::Tensor;
-use deformnet::data::cache::{PrepareConfig, ShapeCache, prepare_cache};
-use deformnet::data::synth_dataset::{SynthConfig, write_synthetic};
+use deformnet::data::cache::{ExistingFiles, PrepareConfig, SampleSet, ShapeCache, prepare_cache};
+use deformnet::data::synth::{SynthConfig, write_synthetic};
 use deformnet::data::{Category, IndexOptions, ShapeIndex};
 use deformnet::geometry::{PointCloud, vec3s_from_flat};
 use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance};
@@ -86,7 +86,13 @@ fn chamfer_of(a: &[f32], b: &[f32], global: &GlobalArgs) -> Result<f64> {
 
 /// Three point renders side by side: template, fitted, target.
 fn picture(clouds: [&[f32]; 3], path: &std::path::Path) -> Result<()> {
-    let view = ViewParams { azimuth_deg: 45.0, elevation_deg: 25.0, inplane_deg: 0.0, distance: 1.6, fov_deg: deformnet::render::R2N2_FOV_DEG };
+    let view = ViewParams {
+        azimuth_deg: 45.0,
+        elevation_deg: 25.0,
+        inplane_deg: 0.0,
+        distance: 1.6,
+        fov_deg: deformnet::render::R2N2_FOV_DEG,
+    };
     let cam = Camera::from_view(&view, 256, 256)?;
     let colors = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
     let mut sheet = image::RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
@@ -103,7 +109,13 @@ fn picture(clouds: [&[f32]; 3], path: &std::path::Path) -> Result<()> {
 
 pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     let bar = Bar::new();
-    let config = SynthConfig { per_category: a.per_category.max(2), views: a.views, seed: a.seed, overwrite: true, ..Default::default() };
+    let config = SynthConfig {
+        per_category: a.per_category.max(2),
+        views: a.views,
+        seed: a.seed,
+        overwrite: true,
+        ..Default::default()
+    };
     let data_dir = a.out.join("data");
     let summary = write_synthetic(&data_dir, &config, &bar)?;
     bar.finish();
@@ -111,18 +123,19 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
 
     let index = ShapeIndex::scan(&summary.roots, &IndexOptions::default(), &bar)?;
     bar.finish();
-    let cache = ShapeCache::create(a.out.join("cache"), &PrepareConfig::default(), false)?;
-    let prep = prepare_cache(&index, &cache, false, &bar)?;
+    let cache = ShapeCache::create(a.out.join("cache"), &PrepareConfig::default(), ExistingFiles::Reuse)?;
+    let prep = prepare_cache(&index, &cache, ExistingFiles::Reuse, &bar)?;
     bar.finish();
     eprintln!("cache: {} prepared, {} reused, {} skipped", prep.prepared, prep.reused, prep.skipped.len());
 
     let mut rows = Vec::new();
     bar.start("lattice fit", (a.steps * Category::ALL.len()) as u64);
     for category in Category::ALL {
-        let keys: Vec<_> = index.records().iter().filter(|r| r.key.category == category).map(|r| r.key.clone()).collect();
+        let keys: Vec<_> =
+            index.records().iter().filter(|r| r.key.category == category).map(|r| r.key.clone()).collect();
         let [tk, gk] = [&keys[0], &keys[1]];
-        let template = cache.read_points(tk, false)?;
-        let target = cache.read_points(gk, false)?;
+        let template = cache.read_points(tk, SampleSet::Sparse)?;
+        let target = cache.read_points(gk, SampleSet::Sparse)?;
         let fitted = fit(&a, global, &template, &target, &bar)?;
         let before = chamfer_of(&template, &target, global)?;
         let after = chamfer_of(&fitted, &target, global)?;

@@ -7,7 +7,7 @@ use deformnet::geometry::{self, Normalization, NormalizationKind, PointCloud, Tr
 use deformnet::{Error, Result, io};
 
 use super::GlobalArgs;
-use super::batch::for_each_input;
+use super::file_tree::for_each_input;
 
 const MESH_EXTENSIONS: &[&str] = &["obj", "ply"];
 
@@ -32,7 +32,8 @@ pub struct SampleArgs {
 pub fn sample(_g: &GlobalArgs, a: SampleArgs) -> Result<()> {
     for_each_input(&a.mesh, &a.out, MESH_EXTENSIONS, "ply", "sampling", |input, out| {
         let mesh = io::read_mesh(input)?;
-        let cloud = geometry::sample_surface(&mesh, a.points, a.seed, a.normals).map_err(|e| e.in_file(input))?;
+        let normals = if a.normals { geometry::SurfaceNormals::Compute } else { geometry::SurfaceNormals::Omit };
+        let cloud = geometry::sample_surface(&mesh, a.points, a.seed, normals).map_err(|e| e.in_file(input))?;
         io::write_points(out, &cloud)
     })
 }

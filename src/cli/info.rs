@@ -13,7 +13,9 @@ pub fn run(_global: &GlobalArgs, _args: InfoArgs) -> deformnet::Result<()> {
     println!("cpu threads: {}", backend::cpu_threads());
     let adapters = backend::wgpu_adapters();
     if adapters.is_empty() {
-        println!("wgpu: no adapter found (install a Vulkan driver; on Debian `mesa-vulkan-drivers` gives the lavapipe CPU adapter)");
+        println!(
+            "wgpu: no adapter found (install a Vulkan driver; on Debian `mesa-vulkan-drivers` gives the lavapipe CPU adapter)"
+        );
     }
     for (i, a) in adapters.iter().enumerate() {
         let kind = if a.is_software() { "software/CPU adapter, slow" } else { "hardware" };

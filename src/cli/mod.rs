@@ -1,8 +1,8 @@
 //! Command-line front end. Only this module knows clap and the terminal.
 
-mod batch;
 mod demo;
 mod distance;
+mod file_tree;
 mod geometry;
 mod info;
 mod prepare;

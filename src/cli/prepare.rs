@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use super::GlobalArgs;
 use super::progress::Bar;
-use deformnet::data::cache::{PrepareConfig, ShapeCache, prepare_cache};
+use deformnet::data::cache::{ExistingFiles, PrepareConfig, ShapeCache, prepare_cache};
 use deformnet::data::{Category, DatasetRoots, IndexOptions, ShapeIndex, ShapeNetVersion, summarize_skipped};
 
 /// Where the dataset is; shared by the commands that read one.
@@ -86,9 +86,11 @@ pub fn run(_global: &GlobalArgs, args: PrepareArgs) -> deformnet::Result<()> {
         seed: args.seed,
         ..PrepareConfig::default()
     };
-    let cache = ShapeCache::create(&args.cache, &config, args.force)?;
+    let existing = if args.force { ExistingFiles::Rebuild } else { ExistingFiles::Reuse };
+    let cache = ShapeCache::create(&args.cache, &config, existing)
+        .inspect_err(|_| eprintln!("hint: `--force` rebuilds the cache with these settings"))?;
     let start = std::time::Instant::now();
-    let summary = prepare_cache(&index, &cache, args.force, &bar)?;
+    let summary = prepare_cache(&index, &cache, existing, &bar)?;
     println!(
         "cache {}: {} prepared, {} already valid, {} skipped ({} voxelized from the mesh) in {:.1} s",
         args.cache.display(),

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use super::GlobalArgs;
 use super::progress::Bar;
 use deformnet::data::Category;
-use deformnet::data::synth_dataset::{MAX_SYNTH_VIEWS, SynthConfig, write_synthetic};
+use deformnet::data::synth::{MAX_SYNTH_VIEWS, SynthConfig, write_synthetic};
 
 #[derive(Debug, clap::Args)]
 pub struct SynthArgs {

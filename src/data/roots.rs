@@ -3,7 +3,7 @@ use std::path::{Path, PathBuf};
 use super::ShapeKey;
 use super::layout::{self, ShapeNetVersion};
 
-/// Sub-folders of a dataset written by [`write_synthetic`](super::synth_dataset::write_synthetic)
+/// Sub-folders of a dataset written by [`write_synthetic`](super::synth::write_synthetic)
 /// (see datasets/LAYOUT.md).
 pub const SYNTH_SHAPENET_DIR: &str = "ShapeNetCore.v1";
 pub const SYNTH_RENDERING_DIR: &str = "ShapeNetRendering";

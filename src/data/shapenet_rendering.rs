@@ -1,3 +1,5 @@
+//! One ShapeNetRendering (3D-R2N2) view folder: its PNGs and their camera metadata.
+
 use std::path::{Path, PathBuf};
 
 use super::layout::{RENDERING_METADATA_TXT, RENDERINGS_TXT};

@@ -28,11 +28,7 @@ impl Aabb {
 
     /// Centre of the box.
     pub fn center(&self) -> Vec3 {
-        [
-            0.5 * (self.min[0] + self.max[0]),
-            0.5 * (self.min[1] + self.max[1]),
-            0.5 * (self.min[2] + self.max[2]),
-        ]
+        [0.5 * (self.min[0] + self.max[0]), 0.5 * (self.min[1] + self.max[1]), 0.5 * (self.min[2] + self.max[2])]
     }
 
     /// Length of the main diagonal.

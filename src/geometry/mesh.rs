@@ -16,11 +16,7 @@ impl TriMesh {
         }
         check_finite(&vertices, "vertex")?;
         let n = vertices.len();
-        if let Some((f, t)) = triangles
-            .iter()
-            .enumerate()
-            .find(|(_, t)| t.iter().any(|&i| i as usize >= n))
-        {
+        if let Some((f, t)) = triangles.iter().enumerate().find(|(_, t)| t.iter().any(|&i| i as usize >= n)) {
             return Err(Error::Geometry(format!(
                 "triangle {f} has vertex index {:?} but the mesh has {n} vertices",
                 t

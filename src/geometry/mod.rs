@@ -11,13 +11,13 @@ mod voxel_grid;
 mod voxelize;
 
 pub use aabb::Aabb;
-pub use ffd_lattice::{FfdLattice, MAX_FFD_DEGREE};
 #[cfg(test)]
 pub(crate) use ffd_lattice::naive::ffd as ffd_lattice_naive;
+pub use ffd_lattice::{FfdLattice, MAX_FFD_DEGREE};
 pub use mesh::TriMesh;
 pub use normalize::{HEMISPHERE_RADIUS, Normalization, NormalizationKind};
 pub use point_cloud::PointCloud;
-pub use sampling::sample_surface;
+pub use sampling::{SurfaceNormals, sample_surface};
 pub use voxel_grid::VoxelGrid;
 pub use voxelize::{BOUNDING_CUBE_MARGIN, MAX_VOXEL_RESOLUTION, voxelize, voxelize_in};
 
@@ -32,10 +32,7 @@ pub fn vec3s_from_flat(flat: &[f32]) -> Vec<Vec3> {
 
 pub(crate) fn check_finite(points: &[Vec3], what: &str) -> crate::Result<()> {
     if let Some(i) = points.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
-        return Err(crate::Error::Geometry(format!(
-            "{what} {i} has a non-finite coordinate {:?}",
-            points[i]
-        )));
+        return Err(crate::Error::Geometry(format!("{what} {i} has a non-finite coordinate {:?}", points[i])));
     }
     Ok(())
 }

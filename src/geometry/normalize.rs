@@ -513,7 +513,7 @@ mod tests {
     fn inverse_round_trips_points_and_meshes() {
         let points = random_cloud(2, 200);
         let cloud = PointCloud::with_normals(points.clone(), vec![[0.0, 1.0, 0.0]; 200]).unwrap();
-        let mesh = crate::geometry::primitives::cuboid([1.0, -2.0, 0.5], [0.3, 0.7, 2.0]);
+        let mesh = crate::geometry::primitives::cuboid([1.0, -2.0, 0.5], [0.3, 0.7, 2.0]).unwrap();
         for kind in NormalizationKind::ALL {
             let n = Normalization::fit(kind, &points).unwrap();
             let back = n.inverse().apply_points(&n.apply_points(&cloud).unwrap()).unwrap();

@@ -21,11 +21,7 @@ impl PointCloud {
     /// Like [`PointCloud::new`], with one finite normal per point.
     pub fn with_normals(points: Vec<Vec3>, normals: Vec<Vec3>) -> Result<Self> {
         if normals.len() != points.len() {
-            return Err(Error::Geometry(format!(
-                "{} points but {} normals",
-                points.len(),
-                normals.len()
-            )));
+            return Err(Error::Geometry(format!("{} points but {} normals", points.len(), normals.len())));
         }
         check_finite(&normals, "normal")?;
         let mut pc = Self::new(points)?;

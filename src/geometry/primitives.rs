@@ -2,9 +2,13 @@
 //! synthetic shapes and of closed-form test cases.
 
 use super::{TriMesh, Vec3, cross, norm, sub};
+use crate::Result;
+
+// Every constructor builds its faces from its own vertex numbering, so `TriMesh::new` can only
+// reject the caller's numbers: a non-finite centre, size or radius is an `Error::Geometry`.
 
 /// An axis-aligned box with the given centre and half extents.
-pub fn cuboid(center: Vec3, half: Vec3) -> TriMesh {
+pub fn cuboid(center: Vec3, half: Vec3) -> Result<TriMesh> {
     let [cx, cy, cz] = center;
     let [hx, hy, hz] = half;
     let v: Vec<Vec3> = (0..8)
@@ -26,11 +30,11 @@ pub fn cuboid(center: Vec3, half: Vec3) -> TriMesh {
         [4, 5, 7, 6], // +z
     ];
     let t = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
-    TriMesh::new(v, t).expect("cuboid is valid")
+    TriMesh::new(v, t)
 }
 
 /// A UV sphere with `rings` latitude bands and `segments` longitude slices.
-pub fn uv_sphere(center: Vec3, radius: f32, rings: usize, segments: usize) -> TriMesh {
+pub fn uv_sphere(center: Vec3, radius: f32, rings: usize, segments: usize) -> Result<TriMesh> {
     let (rings, segments) = (rings.max(2), segments.max(3));
     let mut v = vec![[center[0], center[1] + radius, center[2]]];
     for r in 1..rings {
@@ -59,11 +63,11 @@ pub fn uv_sphere(center: Vec3, radius: f32, rings: usize, segments: usize) -> Tr
             t.push([a, d, b]);
         }
     }
-    TriMesh::new(v, t).expect("uv sphere is valid")
+    TriMesh::new(v, t)
 }
 
 /// A closed frustum (a cylinder when `r0 == r1`) from `a` (radius `r0`) to `b` (radius `r1`).
-pub fn frustum(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> TriMesh {
+pub fn frustum(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> Result<TriMesh> {
     let segments = segments.max(3);
     let axis = sub(b, a);
     let len = norm(axis).max(f32::MIN_POSITIVE);
@@ -80,11 +84,7 @@ pub fn frustum(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> TriMesh {
         for s in 0..segments {
             let phi = std::f32::consts::TAU * s as f32 / segments as f32;
             let (c, sn) = (phi.cos() * r, phi.sin() * r);
-            v.push([
-                base[0] + c * u[0] + sn * v2[0],
-                base[1] + c * u[1] + sn * v2[1],
-                base[2] + c * u[2] + sn * v2[2],
-            ]);
+            v.push([base[0] + c * u[0] + sn * v2[0], base[1] + c * u[1] + sn * v2[1], base[2] + c * u[2] + sn * v2[2]]);
         }
     }
     v.push(a);
@@ -99,7 +99,7 @@ pub fn frustum(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> TriMesh {
         t.push([ca, s1, s]);
         t.push([cb, n + s, n + s1]);
     }
-    TriMesh::new(v, t).expect("frustum is valid")
+    TriMesh::new(v, t)
 }
 
 #[cfg(test)]
@@ -118,11 +118,19 @@ mod tests {
 
     #[test]
     fn closed_outward_with_known_volume() {
-        let b = cuboid([1.0, 2.0, 3.0], [0.5, 1.0, 1.5]);
+        let b = cuboid([1.0, 2.0, 3.0], [0.5, 1.0, 1.5]).unwrap();
         assert!((volume(&b) - 6.0).abs() < 1e-5);
-        let s = uv_sphere([0.0; 3], 1.0, 64, 128);
+        let s = uv_sphere([0.0; 3], 1.0, 64, 128).unwrap();
         assert!((volume(&s) - 4.0 / 3.0 * std::f64::consts::PI).abs() < 0.01);
-        let c = frustum([0.0, 0.0, 0.0], [0.0, 2.0, 0.0], 1.0, 1.0, 256);
+        let c = frustum([0.0, 0.0, 0.0], [0.0, 2.0, 0.0], 1.0, 1.0, 256).unwrap();
         assert!((volume(&c) - 2.0 * std::f64::consts::PI).abs() < 0.01, "{}", volume(&c));
+    }
+
+    #[test]
+    fn non_finite_input_is_an_error_not_a_panic() {
+        use crate::Error;
+        assert!(matches!(cuboid([0.0; 3], [f32::NAN, 1.0, 1.0]), Err(Error::Geometry(_))));
+        assert!(matches!(uv_sphere([f32::INFINITY, 0.0, 0.0], 1.0, 4, 6), Err(Error::Geometry(_))));
+        assert!(matches!(frustum([0.0; 3], [0.0, 1.0, 0.0], f32::NAN, 1.0, 8), Err(Error::Geometry(_))));
     }
 }

@@ -6,18 +6,26 @@ use rand_chacha::ChaCha8Rng;
 use super::{PointCloud, TriMesh, Vec3};
 use crate::{Error, Result};
 
+/// Whether [`sample_surface`] gives each point the normal of the face it lies on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SurfaceNormals {
+    Omit,
+    Compute,
+}
+
 /// Draws `n` points uniformly (by area) from the surface of `mesh`, reproducibly from `seed`.
 ///
 /// A face is picked with probability proportional to its area (cumulative areas and a
 /// binary search, so the cost is `O(faces + n log faces)`), then a point uniformly inside
 /// it by the square-root barycentric rule
 /// `p = (1 - sqrt(r1)) a + sqrt(r1) (1 - r2) b + sqrt(r1) r2 c`.
-/// Zero-area faces are never picked. With `with_normals`, each point carries the unit
+/// Zero-area faces are never picked. With [`SurfaceNormals::Compute`], each point carries the unit
 /// normal of its face (counter-clockwise winding).
 ///
 /// Errors: `n == 0` ([`Error::InvalidArgument`]) or a mesh whose faces all have zero area
 /// ([`Error::Geometry`]).
-pub fn sample_surface(mesh: &TriMesh, n: usize, seed: u64, with_normals: bool) -> Result<PointCloud> {
+pub fn sample_surface(mesh: &TriMesh, n: usize, seed: u64, normals: SurfaceNormals) -> Result<PointCloud> {
+    let with_normals = normals == SurfaceNormals::Compute;
     if n == 0 {
         return Err(Error::InvalidArgument("sample_surface: the number of samples must be positive, got 0".into()));
     }
@@ -104,7 +112,7 @@ mod tests {
         let mesh = two_triangles();
         assert_eq!(mesh.face_areas(), vec![1.0, 3.0]);
         let n = 100_000;
-        let cloud = sample_surface(&mesh, n, 7, true).unwrap();
+        let cloud = sample_surface(&mesh, n, 7, SurfaceNormals::Compute).unwrap();
         assert_eq!(cloud.len(), n);
         let face_normals = mesh.face_normals();
         let mut in_first = 0usize;
@@ -128,7 +136,7 @@ mod tests {
         // The sqrt rule is uniform: the share of samples in the corner sub-triangle cut at half
         // the edge lengths (a quarter of the area) is 1/4; a naive (r1, r2) rule gives 1/2.
         let mesh = TriMesh::new(vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]], vec![[0, 1, 2]]).unwrap();
-        let cloud = sample_surface(&mesh, 40_000, 3, false).unwrap();
+        let cloud = sample_surface(&mesh, 40_000, 3, SurfaceNormals::Omit).unwrap();
         let near_a = cloud.points().iter().filter(|p| p[0] + p[1] < 0.5).count() as f64 / 40_000.0;
         assert!((near_a - 0.25).abs() < 0.01, "{near_a}");
     }
@@ -136,9 +144,9 @@ mod tests {
     #[test]
     fn seeded() {
         let mesh = two_triangles();
-        let a = sample_surface(&mesh, 500, 11, false).unwrap();
-        let b = sample_surface(&mesh, 500, 11, false).unwrap();
-        let c = sample_surface(&mesh, 500, 12, false).unwrap();
+        let a = sample_surface(&mesh, 500, 11, SurfaceNormals::Omit).unwrap();
+        let b = sample_surface(&mesh, 500, 11, SurfaceNormals::Omit).unwrap();
+        let c = sample_surface(&mesh, 500, 12, SurfaceNormals::Omit).unwrap();
         assert_eq!(a, b);
         assert_ne!(a.points(), c.points());
         assert!(a.normals().is_none());
@@ -150,7 +158,7 @@ mod tests {
         let v = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [2.0, 2.0, 2.0], [3.0, 3.0, 3.0]];
         let t = vec![[3, 3, 3], [0, 1, 2], [3, 4, 4], [3, 4, 3]];
         let mesh = TriMesh::new(v, t).unwrap();
-        let cloud = sample_surface(&mesh, 20_000, 5, true).unwrap();
+        let cloud = sample_surface(&mesh, 20_000, 5, SurfaceNormals::Compute).unwrap();
         assert!(cloud.points().iter().all(|p| p[2] == 0.0 && p[0] + p[1] <= 1.0 + 1e-6));
         assert!(cloud.normals().unwrap().iter().all(|n| *n == [0.0, 0.0, 1.0]));
     }
@@ -158,9 +166,9 @@ mod tests {
     #[test]
     fn rejects_no_samples_and_no_surface() {
         let mesh = two_triangles();
-        assert!(matches!(sample_surface(&mesh, 0, 0, false), Err(Error::InvalidArgument(_))));
+        assert!(matches!(sample_surface(&mesh, 0, 0, SurfaceNormals::Omit), Err(Error::InvalidArgument(_))));
         let flat = TriMesh::new(vec![[0.0; 3], [1.0, 1.0, 1.0], [2.0, 2.0, 2.0]], vec![[0, 1, 2], [0, 0, 1]]).unwrap();
-        let err = sample_surface(&flat, 10, 0, false).unwrap_err();
+        let err = sample_surface(&flat, 10, 0, SurfaceNormals::Omit).unwrap_err();
         assert!(matches!(err, Error::Geometry(_)) && err.to_string().contains("zero area"), "{err}");
     }
 }

@@ -78,11 +78,7 @@ impl VoxelGrid {
 
     /// Side length of one cell along each axis.
     pub fn cell_size(&self) -> Vec3 {
-        [
-            self.scale / self.dims[0] as f32,
-            self.scale / self.dims[1] as f32,
-            self.scale / self.dims[2] as f32,
-        ]
+        [self.scale / self.dims[0] as f32, self.scale / self.dims[1] as f32, self.scale / self.dims[2] as f32]
     }
 
     /// Centre of cell `(x, y, z)` in world coordinates.

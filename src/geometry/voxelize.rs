@@ -306,7 +306,7 @@ mod tests {
     #[test]
     fn cuboid_volume_interior_and_outside() {
         let (center, half) = ([0.13f32, -0.21, 0.05], [0.61f32, 0.37, 0.29]);
-        let mesh = cuboid(center, half);
+        let mesh = cuboid(center, half).unwrap();
         let res = 32;
         let grid = voxelize_in(&mesh, res, [-1.0, -1.0, -1.0], 2.0).unwrap();
         let h = 2.0 / res as f64;
@@ -347,7 +347,7 @@ mod tests {
     fn sphere_volume_interior_and_outside() {
         let (center, radius) = ([0.1f32, 0.2, -0.15], 0.7f32);
         let (rings, segments) = (64, 128);
-        let mesh = uv_sphere(center, radius, rings, segments);
+        let mesh = uv_sphere(center, radius, rings, segments).unwrap();
         let grid = voxelize(&mesh, 32).unwrap();
         let h = grid.scale as f64 / 32.0;
         let d = h * 3f64.sqrt();
@@ -381,7 +381,7 @@ mod tests {
     #[test]
     fn bounding_cube_placement() {
         let (center, half) = ([1.0f32, 2.0, 3.0], [0.5f32, 2.0, 1.0]);
-        let grid = voxelize(&cuboid(center, half), 16).unwrap();
+        let grid = voxelize(&cuboid(center, half).unwrap(), 16).unwrap();
         let scale = 4.0 * (1.0 + BOUNDING_CUBE_MARGIN);
         assert!((grid.scale - scale).abs() < 1e-6);
         for k in 0..3 {
@@ -407,7 +407,7 @@ mod tests {
 
     #[test]
     fn rejects_bad_arguments() {
-        let mesh = cuboid([0.0; 3], [1.0; 3]);
+        let mesh = cuboid([0.0; 3], [1.0; 3]).unwrap();
         assert!(matches!(voxelize(&mesh, 0), Err(Error::InvalidArgument(_))));
         assert!(matches!(voxelize(&mesh, MAX_VOXEL_RESOLUTION + 1), Err(Error::InvalidArgument(_))));
         assert!(voxelize_in(&mesh, 8, [0.0; 3], 0.0).is_err());

@@ -53,11 +53,8 @@ pub fn encode_binvox(grid: &VoxelGrid) -> Vec<u8> {
     let [nx, ny, nz] = grid.dims();
     let [tx, ty, tz] = grid.translate;
     // `{}` prints the shortest decimal that parses back to the same f32.
-    let mut out = format!(
-        "#binvox 1\ndim {nx} {nz} {ny}\ntranslate {tx} {ty} {tz}\nscale {}\ndata\n",
-        grid.scale
-    )
-    .into_bytes();
+    let mut out =
+        format!("#binvox 1\ndim {nx} {nz} {ny}\ntranslate {tx} {ty} {tz}\nscale {}\ndata\n", grid.scale).into_bytes();
     let mut run: Option<(bool, u8)> = None;
     for x in 0..nx {
         for z in 0..nz {
@@ -101,10 +98,7 @@ fn parse_header(bytes: &[u8]) -> std::result::Result<(Header, &[u8]), String> {
     };
     let first = next_line("the `#binvox` line")?;
     if !first.starts_with("#binvox") {
-        return Err(format!(
-            "not a binvox file: it starts with `{}` instead of `#binvox`",
-            first.escape_debug()
-        ));
+        return Err(format!("not a binvox file: it starts with `{}` instead of `#binvox`", first.escape_debug()));
     }
     let (mut dims, mut translate, mut scale) = (None, None, None);
     loop {
@@ -124,11 +118,8 @@ fn parse_header(bytes: &[u8]) -> std::result::Result<(Header, &[u8]), String> {
     let dims = dims.ok_or("binvox header has no `dim` line")?;
     let translate = translate.ok_or("binvox header has no `translate` line")?;
     let scale = scale.ok_or("binvox header has no `scale` line")?;
-    let header = Header {
-        dims: [dims[0], dims[1], dims[2]],
-        translate: [translate[0], translate[1], translate[2]],
-        scale,
-    };
+    let header =
+        Header { dims: [dims[0], dims[1], dims[2]], translate: [translate[0], translate[1], translate[2]], scale };
     Ok((header, rest))
 }
 
@@ -138,20 +129,14 @@ fn numbers<T: std::str::FromStr>(values: &[&str], n: usize, key: &str) -> std::r
     }
     values
         .iter()
-        .map(|v| {
-            v.parse::<T>()
-                .map_err(|_| format!("binvox `{key}`: `{}` is not a valid number", v.escape_debug()))
-        })
+        .map(|v| v.parse::<T>().map_err(|_| format!("binvox `{key}`: `{}` is not a valid number", v.escape_debug())))
         .collect()
 }
 
 /// Expands `(value, count)` pairs into exactly `total` voxels, in file order.
 fn decode_runs(data: &[u8], total: usize) -> std::result::Result<Vec<bool>, String> {
     if data.len() % 2 != 0 {
-        return Err(format!(
-            "binvox data has {} bytes, not whole (value, count) pairs (truncated?)",
-            data.len()
-        ));
+        return Err(format!("binvox data has {} bytes, not whole (value, count) pairs (truncated?)", data.len()));
     }
     // Count first, so a header with huge dims cannot make us allocate before the data agrees.
     let mut filled = 0usize;
@@ -161,15 +146,11 @@ fn decode_runs(data: &[u8], total: usize) -> std::result::Result<Vec<bool>, Stri
         }
         filled += pair[1] as usize;
         if filled > total {
-            return Err(format!(
-                "binvox runs cover more than the {total} voxels of the dims (run {i} overflows)"
-            ));
+            return Err(format!("binvox runs cover more than the {total} voxels of the dims (run {i} overflows)"));
         }
     }
     if filled < total {
-        return Err(format!(
-            "binvox runs cover {filled} of the {total} voxels of the dims (truncated?)"
-        ));
+        return Err(format!("binvox runs cover {filled} of the {total} voxels of the dims (truncated?)"));
     }
     let mut out = Vec::with_capacity(total);
     for pair in data.chunks_exact(2) {

@@ -60,10 +60,7 @@ fn random_grid_round_trips_with_long_runs() {
     let start = bytes.windows(5).position(|w| w == b"data\n").unwrap() + 5;
     let runs = &bytes[start..];
     assert!(runs.chunks(2).all(|r| r[1] >= 1), "empty run written");
-    assert!(
-        runs.chunks(2).any(|r| r[0] == 0 && r[1] == 255),
-        "long run not split at 255"
-    );
+    assert!(runs.chunks(2).any(|r| r[0] == 0 && r[1] == 255), "long run not split at 255");
 
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("g.binvox");
@@ -82,28 +79,12 @@ fn bad_files_are_format_errors() {
         ("long.binvox", file("2 2 2", &[0, 3, 1, 6]), &["more than the 8"]),
         ("odd.binvox", file("2 2 2", &[0, 8, 1]), &["pairs"]),
         ("value.binvox", file("2 2 2", &[0, 4, 2, 4]), &["value 2", "0 or 1"]),
-        (
-            "magic.binvox",
-            b"#voxels 1\ndim 1 1 1\n".to_vec(),
-            &["not a binvox file"],
-        ),
-        (
-            "nodata.binvox",
-            b"#binvox 1\ndim 1 1 1\ntranslate 0 0 0\n".to_vec(),
-            &["before the `data` line"],
-        ),
-        (
-            "nodim.binvox",
-            b"#binvox 1\ntranslate 0 0 0\nscale 1\ndata\n\x01\x01".to_vec(),
-            &["no `dim`"],
-        ),
+        ("magic.binvox", b"#voxels 1\ndim 1 1 1\n".to_vec(), &["not a binvox file"]),
+        ("nodata.binvox", b"#binvox 1\ndim 1 1 1\ntranslate 0 0 0\n".to_vec(), &["before the `data` line"]),
+        ("nodim.binvox", b"#binvox 1\ntranslate 0 0 0\nscale 1\ndata\n\x01\x01".to_vec(), &["no `dim`"]),
         ("dimword.binvox", file("2 x 2", &[1, 8]), &["`dim`", "`x`"]),
         ("dimzero.binvox", file("0 2 2", &[]), &["dims must be positive"]),
-        (
-            "keyword.binvox",
-            b"#binvox 1\ncolour 1\ndata\n".to_vec(),
-            &["unknown binvox header line `colour`"],
-        ),
+        ("keyword.binvox", b"#binvox 1\ncolour 1\ndata\n".to_vec(), &["unknown binvox header line `colour`"]),
     ];
     for (name, bytes, needles) in cases {
         let p = put(d, name, bytes);

@@ -22,11 +22,7 @@ pub struct ImageOptions {
 impl Default for ImageOptions {
     /// White background, no resize, bilinear (`Triangle`) filter.
     fn default() -> Self {
-        ImageOptions {
-            background: [255; 3],
-            size: None,
-            filter: FilterType::Triangle,
-        }
+        ImageOptions { background: [255; 3], size: None, filter: FilterType::Triangle }
     }
 }
 
@@ -59,9 +55,7 @@ pub fn load_image_rgba(path: impl AsRef<Path>) -> Result<RgbaImage> {
 pub fn load_image_rgb(path: impl AsRef<Path>, options: &ImageOptions) -> Result<RgbImage> {
     if let Some((w, h)) = options.size {
         if w == 0 || h == 0 {
-            return Err(Error::InvalidArgument(format!(
-                "image size must be positive, got {w} x {h}"
-            )));
+            return Err(Error::InvalidArgument(format!("image size must be positive, got {w} x {h}")));
         }
     }
     let rgba = load_image_rgba(path)?;
@@ -93,10 +87,7 @@ fn composite(rgba: &RgbaImage, bg: [u8; 3]) -> RgbImage {
 /// # Shapes
 /// - returns `3 * H * W` values, index `(c * H + y) * W + x`
 pub fn image_to_chw(image: &RgbImage, mean: [f32; 3], std: [f32; 3]) -> Vec<f32> {
-    debug_assert!(
-        std.iter().all(|s| s.is_finite() && *s > 0.0),
-        "image_to_chw: std must be positive, got {std:?}"
-    );
+    debug_assert!(std.iter().all(|s| s.is_finite() && *s > 0.0), "image_to_chw: std must be positive, got {std:?}");
     let (w, h) = image.dimensions();
     let plane = (w * h) as usize;
     let mut out = vec![0.0f32; 3 * plane];

@@ -22,43 +22,23 @@ fn compositing_rounds_to_nearest_for_every_value() {
 fn loads_composites_and_resizes() {
     let dir = tempfile::tempdir().unwrap();
     // Left half opaque white, right half transparent with a hidden pure red.
-    let rgba = RgbaImage::from_fn(8, 4, |x, _| {
-        if x < 4 {
-            Rgba([255, 255, 255, 255])
-        } else {
-            Rgba([255, 0, 0, 0])
-        }
-    });
+    let rgba = RgbaImage::from_fn(8, 4, |x, _| if x < 4 { Rgba([255, 255, 255, 255]) } else { Rgba([255, 0, 0, 0]) });
     let p = dir.path().join("view.png");
     rgba.save(&p).unwrap();
     assert_eq!(load_image_rgba(&p).unwrap(), rgba);
 
-    let same = load_image_rgb(
-        &p,
-        &ImageOptions {
-            background: [0, 0, 0],
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let same = load_image_rgb(&p, &ImageOptions { background: [0, 0, 0], ..Default::default() }).unwrap();
     assert_eq!(same.get_pixel(0, 0), &Rgb([255, 255, 255]));
     assert_eq!(same.get_pixel(7, 3), &Rgb([0, 0, 0]));
 
-    let opts = ImageOptions {
-        background: [0, 0, 0],
-        size: Some((3, 2)),
-        filter: FilterType::Triangle,
-    };
+    let opts = ImageOptions { background: [0, 0, 0], size: Some((3, 2)), filter: FilterType::Triangle };
     let small = load_image_rgb(&p, &opts).unwrap();
     assert_eq!(small.dimensions(), (3, 2));
     // Composited before resizing: only greys, no red bled in from the hidden pixels.
     assert!(small.pixels().all(|q| q[0] == q[1] && q[1] == q[2]), "{small:?}");
     assert!(small.pixels().any(|q| q[0] > 0) && small.pixels().any(|q| q[0] < 255));
 
-    let zero = ImageOptions {
-        size: Some((0, 4)),
-        ..Default::default()
-    };
+    let zero = ImageOptions { size: Some((0, 4)), ..Default::default() };
     assert!(matches!(load_image_rgb(&p, &zero), Err(Error::InvalidArgument(_))));
 }
 
@@ -67,11 +47,7 @@ fn bad_images_are_format_errors() {
     let dir = tempfile::tempdir().unwrap();
     let p = put(dir.path(), "empty.png", b"");
     assert_format_err(load_image_rgba(&p), &p, &["not a readable image"]);
-    assert_format_err(
-        load_image_rgb(&p, &ImageOptions::default()),
-        &p,
-        &["not a readable image"],
-    );
+    assert_format_err(load_image_rgb(&p, &ImageOptions::default()), &p, &["not a readable image"]);
     let p = put(dir.path(), "text.png", b"this is not a png");
     assert_format_err(load_image_rgba(&p), &p, &["not a readable image"]);
     let p = dir.path().join("missing.png");

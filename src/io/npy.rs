@@ -20,22 +20,27 @@ pub(super) trait Element: npyz::Deserialize + Copy {
     const TYPE_CHAR: TypeChar;
     const SIZE: u64;
     const NAME: &'static str;
+    /// The little-endian dtype this module writes.
+    const DTYPE: &'static str;
 }
 
 impl Element for f32 {
     const TYPE_CHAR: TypeChar = TypeChar::Float;
     const SIZE: u64 = 4;
     const NAME: &'static str = "float32 ('<f4')";
+    const DTYPE: &'static str = "<f4";
 }
 impl Element for f64 {
     const TYPE_CHAR: TypeChar = TypeChar::Float;
     const SIZE: u64 = 8;
     const NAME: &'static str = "float64 ('<f8')";
+    const DTYPE: &'static str = "<f8";
 }
 impl Element for i64 {
     const TYPE_CHAR: TypeChar = TypeChar::Int;
     const SIZE: u64 = 8;
     const NAME: &'static str = "int64 ('<i8')";
+    const DTYPE: &'static str = "<i8";
 }
 
 /// Reads a `.npy` file of dtype float32 (either byte order).
@@ -65,10 +70,7 @@ pub(super) fn read_npy_real(path: &Path) -> Result<NpyArray<f32>> {
         .is_ok_and(|h| matches!(h.dtype(), DType::Plain(t) if t.type_char() == TypeChar::Float && t.size_field() == 8));
     let array = if is_f64 {
         let a = decode_npy::<f64>(&bytes).map_err(|m| Error::format(path, m))?;
-        NpyArray {
-            shape: a.shape,
-            data: a.data.into_iter().map(|v| v as f32).collect(),
-        }
+        NpyArray { shape: a.shape, data: a.data.into_iter().map(|v| v as f32).collect() }
     } else {
         decode_npy::<f32>(&bytes).map_err(|m| Error::format(path, format!("{m} (or float64)")))?
     };
@@ -82,11 +84,7 @@ pub(super) fn decode_npy<T: Element>(bytes: &[u8]) -> std::result::Result<NpyArr
     let dtype = header.dtype();
     let matches = matches!(&dtype, DType::Plain(t) if t.type_char() == T::TYPE_CHAR && t.size_field() == T::SIZE);
     if !matches {
-        return Err(format!(
-            "array has dtype {} but {} was expected",
-            dtype.descr(),
-            T::NAME
-        ));
+        return Err(format!("array has dtype {} but {} was expected", dtype.descr(), T::NAME));
     }
     let shape: Vec<usize> = header.shape().iter().map(|&d| d as usize).collect();
     let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
@@ -102,9 +100,8 @@ pub(super) fn decode_npy<T: Element>(bytes: &[u8]) -> std::result::Result<NpyArr
         }
     }
     let order = header.order();
-    let data: Vec<T> = npyz::NpyFile::with_header(header, cursor)
-        .into_vec()
-        .map_err(|e| format!("reading the array data: {e}"))?;
+    let data: Vec<T> =
+        npyz::NpyFile::with_header(header, cursor).into_vec().map_err(|e| format!("reading the array data: {e}"))?;
     let data = match order {
         npyz::Order::C => data,
         npyz::Order::Fortran => fortran_to_c(&data, &shape),
@@ -137,10 +134,7 @@ fn fortran_to_c<T: Copy>(data: &[T], shape: &[usize]) -> Vec<T> {
 pub(super) fn check_shape(op: &'static str, shape: &[usize], len: usize) -> Result<()> {
     let count = shape.iter().try_fold(1usize, |n, &d| n.checked_mul(d));
     if count != Some(len) {
-        return Err(Error::shape(
-            op,
-            format!("shape {shape:?} holds {count:?} values but {len} were given"),
-        ));
+        return Err(Error::shape(op, format!("shape {shape:?} holds {count:?} values but {len} were given")));
     }
     Ok(())
 }
@@ -151,18 +145,22 @@ pub fn write_npy_f32(path: impl AsRef<Path>, shape: &[usize], data: &[f32]) -> R
     write_atomic(path, |w| encode_f32(w, shape, data))
 }
 
+/// Writes `data` (C order) with `shape` as a little-endian int64 `.npy` file, atomically.
+pub fn write_npy_i64(path: impl AsRef<Path>, shape: &[usize], data: &[i64]) -> Result<()> {
+    check_shape("write_npy_i64", shape, data.len())?;
+    write_atomic(path, |w| encode(w, shape, data))
+}
+
 /// Streams a float32 array in `.npy` form to `w`.
 pub(super) fn encode_f32(w: impl std::io::Write, shape: &[usize], data: &[f32]) -> std::io::Result<()> {
+    encode(w, shape, data)
+}
+
+fn encode<T: Element + npyz::Serialize>(w: impl std::io::Write, shape: &[usize], data: &[T]) -> std::io::Result<()> {
     let shape: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
     // Little-endian on every machine, like NumPy's default files.
-    let dtype = "<f4"
-        .parse::<npyz::TypeStr>()
-        .map_err(|e| std::io::Error::other(e.to_string()))?;
-    let mut writer = npyz::WriteOptions::<f32>::new()
-        .dtype(DType::Plain(dtype))
-        .shape(&shape)
-        .writer(w)
-        .begin_nd()?;
+    let dtype = T::DTYPE.parse::<npyz::TypeStr>().map_err(|e| std::io::Error::other(e.to_string()))?;
+    let mut writer = npyz::WriteOptions::<T>::new().dtype(DType::Plain(dtype)).shape(&shape).writer(w).begin_nd()?;
     writer.extend(data.iter().copied())?;
     writer.finish()
 }

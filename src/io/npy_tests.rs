@@ -37,10 +37,7 @@ fn wrong_dtype_names_both() {
 fn f32_round_trip_is_exact() {
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("a.npy");
-    let data: Vec<f32> = (0..24)
-        .map(|i| (i as f32 - 11.5) / 7.0)
-        .chain([-0.0, f32::MAX, 1e-45])
-        .collect();
+    let data: Vec<f32> = (0..24).map(|i| (i as f32 - 11.5) / 7.0).chain([-0.0, f32::MAX, 1e-45]).collect();
     let shape = [3, 3, 3];
     write_npy_f32(&p, &shape, &data).unwrap();
     let back = read_npy_f32(&p).unwrap();
@@ -75,25 +72,14 @@ fn npy_bytes(header: &str, data: &[u8]) -> Vec<u8> {
 fn fortran_order_and_big_endian_are_converted() {
     let dir = tempfile::tempdir().unwrap();
     // Column-major storage of [[1, 2, 3], [4, 5, 6]].
-    let data: Vec<u8> = [1.0f32, 4.0, 2.0, 5.0, 3.0, 6.0]
-        .iter()
-        .flat_map(|v| v.to_le_bytes())
-        .collect();
-    let p = put(
-        dir.path(),
-        "f.npy",
-        npy_bytes("{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }", &data),
-    );
+    let data: Vec<u8> = [1.0f32, 4.0, 2.0, 5.0, 3.0, 6.0].iter().flat_map(|v| v.to_le_bytes()).collect();
+    let p = put(dir.path(), "f.npy", npy_bytes("{'descr': '<f4', 'fortran_order': True, 'shape': (2, 3), }", &data));
     let a = read_npy_f32(&p).unwrap();
     assert_eq!(a.shape, [2, 3]);
     assert_eq!(a.data, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
 
     let data: Vec<u8> = [1.5f32, -2.0].iter().flat_map(|v| v.to_be_bytes()).collect();
-    let p = put(
-        dir.path(),
-        "be.npy",
-        npy_bytes("{'descr': '>f4', 'fortran_order': False, 'shape': (2,), }", &data),
-    );
+    let p = put(dir.path(), "be.npy", npy_bytes("{'descr': '>f4', 'fortran_order': False, 'shape': (2,), }", &data));
     assert_eq!(read_npy_f32(&p).unwrap().data, [1.5, -2.0]);
 }
 
@@ -109,10 +95,7 @@ fn bad_files_are_format_errors() {
     let p = put(
         dir.path(),
         "huge.npy",
-        npy_bytes(
-            "{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000000,), }",
-            &[0; 8],
-        ),
+        npy_bytes("{'descr': '<f4', 'fortran_order': False, 'shape': (1000000000000000,), }", &[0; 8]),
     );
     assert_format_err(read_npy_f32(&p), &p, &["truncated"]);
     let p = dir.path().join("missing.npy");

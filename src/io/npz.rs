@@ -30,9 +30,7 @@ pub fn read_npz_f32(path: impl AsRef<Path>) -> Result<Vec<(String, NpyArray<f32>
             .to_string();
         // The declared size is only a hint (it can lie); cap the up-front reservation.
         let mut bytes = Vec::with_capacity((entry.size() as usize).min(1 << 28));
-        entry
-            .read_to_end(&mut bytes)
-            .map_err(|e| bad(format!("array `{name}`: reading the entry failed: {e}")))?;
+        entry.read_to_end(&mut bytes).map_err(|e| bad(format!("array `{name}`: reading the entry failed: {e}")))?;
         let array = decode_npy::<f32>(&bytes).map_err(|m| bad(format!("array `{name}`: {m}")))?;
         out.push((name, array));
     }

@@ -4,20 +4,13 @@ use crate::io::test_util::{assert_format_err, assert_io_err, put};
 #[test]
 fn reads_reference_weights() {
     let arrays = read_npz_f32(crate::testing::refdata("netsmall_init_weights.npz")).unwrap();
-    let c1 = arrays
-        .iter()
-        .find(|(k, _)| k == "img.c1.weight")
-        .expect("img.c1.weight");
+    let c1 = arrays.iter().find(|(k, _)| k == "img.c1.weight").expect("img.c1.weight");
     assert_eq!(c1.1.shape, [8, 3, 3, 3]);
     assert!(arrays.iter().any(|(k, a)| k == "head.bias" && a.shape == [3]));
     // The README gives the parameter count of the reference network.
     let total: usize = arrays.iter().map(|(_, a)| a.data.len()).sum();
     assert_eq!(total, 235_251);
-    assert!(
-        arrays
-            .iter()
-            .all(|(_, a)| a.data.len() == a.shape.iter().product::<usize>())
-    );
+    assert!(arrays.iter().all(|(_, a)| a.data.len() == a.shape.iter().product::<usize>()));
 }
 
 #[test]
@@ -56,13 +49,7 @@ fn bad_archives_are_format_errors() {
     let options = FileOptions::default().compression_method(CompressionMethod::Stored);
     {
         use npyz::WriterBuilder;
-        let mut w = npz
-            .array::<f64>("weights", options)
-            .unwrap()
-            .default_dtype()
-            .shape(&[2])
-            .begin_nd()
-            .unwrap();
+        let mut w = npz.array::<f64>("weights", options).unwrap().default_dtype().shape(&[2]).begin_nd().unwrap();
         w.extend([1.0f64, 2.0]).unwrap();
         w.finish().unwrap();
     }

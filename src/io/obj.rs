@@ -31,12 +31,7 @@ pub struct FaceMaterials {
 impl FaceMaterials {
     /// The material name of triangle `face`, if it has one.
     pub fn name_of(&self, face: usize) -> Option<&str> {
-        self.per_face
-            .get(face)
-            .copied()
-            .flatten()
-            .and_then(|i| self.names.get(i))
-            .map(String::as_str)
+        self.per_face.get(face).copied().flatten().and_then(|i| self.names.get(i)).map(String::as_str)
     }
 }
 
@@ -61,9 +56,7 @@ pub fn read_obj_with(path: impl AsRef<Path>, options: &ObjOptions) -> Result<Obj
     let scan = obj_scan::scan(&text, options.materials).map_err(|m| Error::format(path, m))?;
     let mesh = parse_with_tobj(&text, &scan).map_err(|m| Error::format(path, m))?;
     let mesh = mesh.map_err(|e| e.in_file(path))?;
-    let materials = scan
-        .materials
-        .map(|(names, per_face)| FaceMaterials { names, per_face });
+    let materials = scan.materials.map(|(names, per_face)| FaceMaterials { names, per_face });
     Ok(ObjContents { mesh, materials })
 }
 
@@ -81,18 +74,11 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
     let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
         .map_err(|e| obj_scan::explain(text, scan.vertex_count, e))?;
     let [model] = models.as_slice() else {
-        return Err(format!(
-            "expected the filtered file to give one object, tobj gave {}",
-            models.len()
-        ));
+        return Err(format!("expected the filtered file to give one object, tobj gave {}", models.len()));
     };
     let m = &model.mesh;
     if m.positions.len() != 3 * scan.vertex_count {
-        return Err(format!(
-            "tobj kept {} of the {} vertices",
-            m.positions.len() / 3,
-            scan.vertex_count
-        ));
+        return Err(format!("tobj kept {} of the {} vertices", m.positions.len() / 3, scan.vertex_count));
     }
     let vertices = crate::geometry::vec3s_from_flat(&m.positions);
     if let Some(i) = vertices.iter().position(|v| !v.iter().all(|c| c.is_finite())) {
@@ -121,12 +107,7 @@ fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMes
 /// back to the same bits, so reading the file gives the mesh back exactly.
 pub fn write_obj(path: impl AsRef<Path>, mesh: &TriMesh) -> Result<()> {
     write_atomic(path, |w| {
-        writeln!(
-            w,
-            "# deformnet: {} vertices, {} triangles",
-            mesh.vertices().len(),
-            mesh.triangles().len()
-        )?;
+        writeln!(w, "# deformnet: {} vertices, {} triangles", mesh.vertices().len(), mesh.triangles().len())?;
         for v in mesh.vertices() {
             writeln!(w, "v {} {} {}", v[0], v[1], v[2])?;
         }

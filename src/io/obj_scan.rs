@@ -81,13 +81,7 @@ pub(super) fn scan(text: &str, want_materials: bool) -> Result<Scan, String> {
     }
     filtered.push_str(&body);
     let materials = want_materials.then_some((names, per_face));
-    Ok(Scan {
-        filtered,
-        vertex_count,
-        triangle_count,
-        synthetic_triangles,
-        materials,
-    })
+    Ok(Scan { filtered, vertex_count, triangle_count, synthetic_triangles, materials })
 }
 
 /// Turns a tobj error into a message with the offending line where one can be found.
@@ -152,14 +146,10 @@ fn bad_face_corner(corner: &str, seen: usize, vertex_count: usize) -> Option<Str
         return Some("a face uses vertex index 0; OBJ indices start at 1".into());
     }
     if v < 0 && (seen as isize + v) < 0 {
-        return Some(format!(
-            "relative vertex index {v} reaches before the first vertex ({seen} defined so far)"
-        ));
+        return Some(format!("relative vertex index {v} reaches before the first vertex ({seen} defined so far)"));
     }
     if v > 0 && v as usize > vertex_count {
-        return Some(format!(
-            "a face uses vertex {v} but the file has {vertex_count} vertices"
-        ));
+        return Some(format!("a face uses vertex {v} but the file has {vertex_count} vertices"));
     }
     None
 }

@@ -12,15 +12,10 @@ fn round_trip_is_exact_and_keeps_unused_vertices() {
     let p = dir.path().join("m.obj");
     write_obj(&p, &mesh).unwrap();
     let back = read_obj(&p).unwrap();
-    assert!(
-        same_bits(back.vertices(), mesh.vertices()),
-        "{:?} vs {:?}",
-        back.vertices(),
-        mesh.vertices()
-    );
+    assert!(same_bits(back.vertices(), mesh.vertices()), "{:?} vs {:?}", back.vertices(), mesh.vertices());
     assert_eq!(back.triangles(), mesh.triangles());
 
-    let sphere = uv_sphere([0.1, -0.2, 0.3], 0.7, 7, 9);
+    let sphere = uv_sphere([0.1, -0.2, 0.3], 0.7, 7, 9).unwrap();
     write_obj(&p, &sphere).unwrap();
     assert_eq!(read_obj(&p).unwrap(), sphere);
 }

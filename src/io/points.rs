@@ -8,10 +8,7 @@ use crate::geometry::{PointCloud, TriMesh, vec3s_from_flat};
 use crate::{Error, Result};
 
 fn extension(path: &Path) -> String {
-    path.extension()
-        .and_then(|e| e.to_str())
-        .unwrap_or("")
-        .to_ascii_lowercase()
+    path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase()
 }
 
 fn unsupported(path: &Path, what: &str, supported: &str) -> Error {
@@ -19,10 +16,7 @@ fn unsupported(path: &Path, what: &str, supported: &str) -> Error {
         e if e.is_empty() => "no extension".to_string(),
         e => format!("extension `.{e}`"),
     };
-    Error::InvalidArgument(format!(
-        "{}: cannot tell a {what} file by {ext}; supported: {supported}",
-        path.display()
-    ))
+    Error::InvalidArgument(format!("{}: cannot tell a {what} file by {ext}; supported: {supported}", path.display()))
 }
 
 /// Reads a point cloud: `.ply` (vertices, normals if present) or `.npy` (`N x 3` points,
@@ -42,10 +36,7 @@ pub fn read_points(path: impl AsRef<Path>) -> Result<PointCloud> {
                 _ => {
                     return Err(Error::format(
                         path,
-                        format!(
-                            "a point array must have shape N x 3 (or N x 6 with normals), found {:?}",
-                            a.shape
-                        ),
+                        format!("a point array must have shape N x 3 (or N x 6 with normals), found {:?}", a.shape),
                     ));
                 }
             };
@@ -64,12 +55,8 @@ pub fn write_points(path: impl AsRef<Path>, cloud: &PointCloud) -> Result<()> {
         "npy" => match cloud.normals() {
             None => write_npy_f32(path, &[cloud.len(), 3], &cloud.to_flat()),
             Some(n) => {
-                let flat: Vec<f32> = cloud
-                    .points()
-                    .iter()
-                    .zip(n)
-                    .flat_map(|(p, n)| p.iter().chain(n).copied())
-                    .collect();
+                let flat: Vec<f32> =
+                    cloud.points().iter().zip(n).flat_map(|(p, n)| p.iter().chain(n).copied()).collect();
                 write_npy_f32(path, &[cloud.len(), 6], &flat)
             }
         },
@@ -123,7 +110,7 @@ mod tests {
         assert_eq!(cloud.len(), 1024);
 
         let dir = tempfile::tempdir().unwrap();
-        let cube = cuboid([0.0; 3], [1.0, 2.0, 3.0]);
+        let cube = cuboid([0.0; 3], [1.0, 2.0, 3.0]).unwrap();
         let obj = dir.path().join("c.obj");
         write_obj(&obj, &cube).unwrap();
         assert_eq!(read_mesh(&obj).unwrap(), cube);
@@ -135,19 +122,11 @@ mod tests {
     #[test]
     fn unknown_extensions_list_the_supported_ones() {
         let err = read_points("cloud.xyz").unwrap_err().to_string();
-        assert!(
-            err.contains("cloud.xyz") && err.contains("`.xyz`") && err.contains(".ply, .npy"),
-            "{err}"
-        );
+        assert!(err.contains("cloud.xyz") && err.contains("`.xyz`") && err.contains(".ply, .npy"), "{err}");
         let err = read_mesh("mesh").unwrap_err().to_string();
         assert!(err.contains("no extension") && err.contains(".obj, .ply"), "{err}");
         let cloud = PointCloud::new(vec![[0.0; 3]]).unwrap();
-        assert!(
-            write_points("x.txt", &cloud)
-                .unwrap_err()
-                .to_string()
-                .contains(".ply, .npy")
-        );
+        assert!(write_points("x.txt", &cloud).unwrap_err().to_string().contains(".ply, .npy"));
 
         let dir = tempfile::tempdir().unwrap();
         for name in ["m.obj", "m.ply", "p.npy"] {

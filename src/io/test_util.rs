@@ -17,10 +17,7 @@ pub fn assert_format_err<T: Debug>(r: crate::Result<T>, path: &Path, needles: &[
     match r {
         Err(e @ Error::Format { .. }) => {
             let msg = e.to_string();
-            assert!(
-                msg.contains(&path.display().to_string()),
-                "error does not name the file: {msg}"
-            );
+            assert!(msg.contains(&path.display().to_string()), "error does not name the file: {msg}");
             for n in needles {
                 assert!(msg.contains(n), "error lacks `{n}`: {msg}");
             }
@@ -42,33 +39,18 @@ pub fn assert_io_err<T: Debug>(r: crate::Result<T>, path: &Path) {
 
 /// Bitwise equality of coordinates, so `-0.0` and `0.0` are told apart.
 pub fn same_bits(a: &[[f32; 3]], b: &[[f32; 3]]) -> bool {
-    a.len() == b.len()
-        && a.iter()
-            .zip(b)
-            .all(|(p, q)| (0..3).all(|k| p[k].to_bits() == q[k].to_bits()))
+    a.len() == b.len() && a.iter().zip(b).all(|(p, q)| (0..3).all(|k| p[k].to_bits() == q[k].to_bits()))
 }
 
 /// Awkward but finite `f32` values for round-trip tests: tiny, huge, subnormal, negative zero.
 pub fn awkward_points(n: usize, seed: u64) -> Vec<[f32; 3]> {
     use rand::{Rng, SeedableRng};
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
-    let special = [
-        0.1f32,
-        -0.0,
-        1e-30,
-        3.4028235e38,
-        1e-45,
-        -7.0e-39,
-        123456.79,
-        std::f32::consts::PI,
-    ];
+    let special = [0.1f32, -0.0, 1e-30, 3.4028235e38, 1e-45, -7.0e-39, 123456.79, std::f32::consts::PI];
     (0..n)
         .map(|i| {
-            let mut p: [f32; 3] = [
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-                rng.random_range(-1.0..1.0),
-            ];
+            let mut p: [f32; 3] =
+                [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
             if i < special.len() {
                 p[i % 3] = special[i];
             }

@@ -5,6 +5,7 @@
 pub mod chamfer;
 pub mod emd;
 pub mod ffd;
+pub mod host;
 pub mod reduction;
 pub mod regularize;
 

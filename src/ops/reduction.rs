@@ -39,7 +39,10 @@ impl PointReduction {
     pub fn reduce(self, values: Tensor<2>, lengths: &[usize]) -> Result<Option<Tensor<1>>> {
         let [b, p] = values.dims();
         if lengths.len() != b {
-            return Err(Error::shape("PointReduction::reduce", format!("{} lengths for values [{b}, {p}]; expected {b}", lengths.len())));
+            return Err(Error::shape(
+                "PointReduction::reduce",
+                format!("{} lengths for values [{b}, {p}]; expected {b}", lengths.len()),
+            ));
         }
         if let Some((i, l)) = lengths.iter().enumerate().find(|&(_, &l)| l == 0 || l > p) {
             return Err(Error::shape("PointReduction::reduce", format!("lengths[{i}] = {l} is outside 1..={p}")));

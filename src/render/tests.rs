@@ -24,7 +24,7 @@ fn sphere_silhouette_radius_matches_closed_form() {
     // A sphere of radius R at distance d subtends asin(R / d); on the image plane its
     // silhouette is a circle of radius f R / sqrt(d^2 - R^2), f = (h / 2) / tan(fov / 2).
     let (r, d) = (0.5f64, 1.4f64);
-    let sphere = uv_sphere([0.0; 3], r as f32, 96, 192);
+    let sphere = uv_sphere([0.0; 3], r as f32, 96, 192).unwrap();
     for (fov, az, el) in [(R2N2_FOV_DEG, 0.0, 0.0), (R2N2_FOV_DEG, 123.0, 27.0), (25.0, 300.0, 25.0)] {
         let view =
             ViewParams { azimuth_deg: az, elevation_deg: el, inplane_deg: 0.0, distance: d as f32, fov_deg: fov };
@@ -51,7 +51,7 @@ fn cube_front_face_square_and_shading() {
     // Seen straight from the front (+X), the cube [-h, h]^3 shows its face x = h at depth
     // d - h: a square of half side f h / (d - h) pixels centred in the image.
     let (h, d) = (0.25f32, 1.5f32);
-    let cube = cuboid([0.0; 3], [h; 3]);
+    let cube = cuboid([0.0; 3], [h; 3]).unwrap();
     let cam = Camera::from_view(&front_view(d, 40.0), 120, 120).unwrap();
     let options = RenderOptions { supersample: 1, ..RenderOptions::default() };
     let img = render_mesh_with(&cube, &cam, [255, 128, 0], &options);
@@ -85,7 +85,7 @@ fn small_sphere_appears_at_its_projection() {
     // A sphere of radius 0.02 at a known point, seen from a 3D-R2N2 view: its mask's centroid
     // is the projection of its centre computed from the closed-form camera position.
     let centre = [0.3f32, -0.1, 0.2];
-    let sphere = uv_sphere(centre, 0.02, 16, 32);
+    let sphere = uv_sphere(centre, 0.02, 16, 32).unwrap();
     let (az, el, d) = (40f32, 28f32, 1.3f32);
     let view = ViewParams { azimuth_deg: az, elevation_deg: el, inplane_deg: 0.0, distance: d, fov_deg: R2N2_FOV_DEG };
     let cam = Camera::from_view(&view, 137, 137).unwrap();
@@ -144,10 +144,12 @@ fn points_are_depth_tested_discs() {
 fn nearer_faces_hide_farther_ones() {
     // A big box facing the camera behind a small box turned 35 degrees about +Y: the centre
     // pixel shows the small box's shading whichever order the faces come in.
-    let back = cuboid([-0.3, 0.0, 0.0], [0.1, 0.4, 0.4]);
+    let back = cuboid([-0.3, 0.0, 0.0], [0.1, 0.4, 0.4]).unwrap();
     let (s, c) = 35f32.to_radians().sin_cos();
-    let front =
-        cuboid([0.0; 3], [0.1; 3]).map_vertices(|p| [0.2 + c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]]).unwrap();
+    let front = cuboid([0.0; 3], [0.1; 3])
+        .unwrap()
+        .map_vertices(|p| [0.2 + c * p[0] + s * p[2], p[1], -s * p[0] + c * p[2]])
+        .unwrap();
     let cam = Camera::from_view(&front_view(2.0, 40.0), 64, 64).unwrap();
     let color = [255, 255, 255];
     let alone = render_mesh(&front, &cam, color);

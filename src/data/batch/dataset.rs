@@ -7,7 +7,7 @@ use rayon::prelude::*;
 
 use super::image::{ImageConfig, load_view_image};
 use super::template::{TemplatePool, TemplateSampler};
-use crate::data::cache::{CachedShape, ShapeCache};
+use crate::data::cache::{CachedShape, SampleSet, ShapeCache};
 use crate::data::key::derive_seed;
 use crate::data::{RenderingSet, ShapeKey, ShapeRecord, Skipped};
 use crate::progress::Progress;
@@ -87,7 +87,7 @@ impl ShapeViewDataset {
                 if let Err(e) = CachedShape::check(&cache.entry_path(&r.key), cache.config()) {
                     return Err(Skipped::new(
                         r.key.clone(),
-                        format!("not in the cache (run `deformnet prepare`): {e}"),
+                        format!("not in the cache (prepare the cache first): {e}"),
                     ));
                 }
                 Ok(Target { key: r.key.clone(), renderings })
@@ -182,7 +182,8 @@ impl ShapeViewDataset {
             Error::InvalidArgument(format!("template sampler returned {template_index}, pool has {}", self.pool.len()))
         })?;
         let arrays = self.cache.read_template(&template)?;
-        let target_points = self.cache.read_points(&t.key, self.config.dense_targets)?;
+        let set = if self.config.dense_targets { SampleSet::Dense } else { SampleSet::Sparse };
+        let target_points = self.cache.read_points(&t.key, set)?;
         let config = self.cache.config();
         Ok(ShapeViewItem {
             target: t.key.clone(),

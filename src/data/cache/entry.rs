@@ -16,6 +16,15 @@ pub enum VoxelSource {
 }
 
 /// Everything the cache stores for one shape (see the table in [`crate::data::cache`]).
+/// Which surface samples of a cached shape to read.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SampleSet {
+    /// The `points` array: `PrepareConfig::sparse_points` samples (1024), for training.
+    Sparse,
+    /// The `dense_points` array: `PrepareConfig::dense_points` samples (16384), for evaluation.
+    Dense,
+}
+
 #[derive(Debug, Clone, PartialEq)]
 pub struct CachedShape {
     /// `[S * 3]` sparse surface samples.
@@ -162,9 +171,12 @@ impl CachedShape {
     }
 
     /// Reads the sparse or dense surface samples only.
-    pub fn read_points(path: &Path, config: &PrepareConfig, dense: bool) -> Result<Vec<f32>> {
+    pub fn read_points(path: &Path, config: &PrepareConfig, set: SampleSet) -> Result<Vec<f32>> {
         let mut npz = open(path)?;
-        let name = if dense { DENSE } else { POINTS };
+        let name = match set {
+            SampleSet::Sparse => POINTS,
+            SampleSet::Dense => DENSE,
+        };
         read_array(&mut npz, path, name, &shape_of(config, name))
     }
 
@@ -193,7 +205,7 @@ fn open(path: &Path) -> Result<Archive> {
 
 fn entry<'a>(npz: &'a mut Archive, path: &Path, name: &str) -> Result<npyz::NpyFile<npyz::zip::read::ZipFile<'a>>> {
     npz.by_name(name).map_err(|e| Error::format(path, format!("array `{name}` is unreadable: {e}")))?.ok_or_else(|| {
-        Error::format(path, format!("has no array `{name}` (made by another version? run prepare --force)"))
+        Error::format(path, format!("has no array `{name}` (made by another version? rebuild the cache)"))
     })
 }
 

@@ -18,7 +18,7 @@
 mod entry;
 mod prepare;
 
-pub use entry::{CachedShape, TemplateArrays, VoxelSource};
+pub use entry::{CachedShape, SampleSet, TemplateArrays, VoxelSource};
 pub use prepare::{MIN_BINVOX_FIT, PrepareSummary, binvox_fit, prepare_cache, prepare_shape};
 
 use std::path::{Path, PathBuf};
@@ -91,6 +91,16 @@ struct CacheManifest {
     config: PrepareConfig,
 }
 
+/// What to do with what a cache folder already holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum ExistingFiles {
+    /// Keep valid files; a cache built with another configuration is an error.
+    #[default]
+    Reuse,
+    /// Start afresh: the manifest is rewritten and every shape file recomputed.
+    Rebuild,
+}
+
 /// A cache folder and the configuration its files were built with.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct ShapeCache {
@@ -110,7 +120,7 @@ impl ShapeCache {
             return Err(Error::format(
                 &path,
                 format!(
-                    "cache format version {} but this build reads version {CACHE_FORMAT_VERSION}; run `deformnet prepare --force`",
+                    "cache format version {} but this build reads version {CACHE_FORMAT_VERSION}; rebuild the cache (`ExistingFiles::Rebuild`)",
                     manifest.format_version
                 ),
             ));
@@ -120,17 +130,17 @@ impl ShapeCache {
     }
 
     /// Opens `dir` for writing with `config`, creating it if needed. An existing cache built
-    /// with another configuration is an error unless `force`, which starts it afresh (its
-    /// shape files are then rebuilt as they are reached).
-    pub fn create(dir: impl AsRef<Path>, config: &PrepareConfig, force: bool) -> Result<Self> {
+    /// with another configuration is an error under [`ExistingFiles::Reuse`]; under
+    /// [`ExistingFiles::Rebuild`] it starts afresh (its shape files are then rebuilt as they are reached).
+    pub fn create(dir: impl AsRef<Path>, config: &PrepareConfig, existing: ExistingFiles) -> Result<Self> {
         config.validate()?;
         let dir = dir.as_ref();
         let path = dir.join(CONFIG_FILE);
-        if path.exists() && !force {
+        if path.exists() && existing == ExistingFiles::Reuse {
             let existing = Self::open(dir)?;
             if &existing.config != config {
                 return Err(Error::InvalidArgument(format!(
-                    "cache {} was built with {:?}, not {:?}; use another folder or --force",
+                    "cache {} was built with {:?}, not {:?}; use another folder, or rebuild it with `ExistingFiles::Rebuild`",
                     dir.display(),
                     existing.config,
                     config
@@ -169,9 +179,9 @@ impl ShapeCache {
         CachedShape::read(&self.entry_path(key), &self.config)
     }
 
-    /// Reads only the surface samples of a shape (`dense` selects the dense cloud), flat `[N * 3]`.
-    pub fn read_points(&self, key: &ShapeKey, dense: bool) -> Result<Vec<f32>> {
-        CachedShape::read_points(&self.entry_path(key), &self.config, dense)
+    /// Reads only one set of surface samples of a shape, flat `[N * 3]`.
+    pub fn read_points(&self, key: &ShapeKey, set: SampleSet) -> Result<Vec<f32>> {
+        CachedShape::read_points(&self.entry_path(key), &self.config, set)
     }
 
     /// Reads what a template needs: sparse points, voxels and the FFD basis.

@@ -3,11 +3,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 
-use super::{CachedShape, PrepareConfig, ShapeCache, VoxelSource};
+use super::{CachedShape, ExistingFiles, PrepareConfig, ShapeCache, VoxelSource};
 use crate::Result;
 use crate::data::key::derive_seed;
 use crate::data::{ShapeIndex, ShapeRecord, Skipped};
-use crate::geometry::{self, FfdLattice, Normalization, NormalizationKind, TriMesh, Vec3, VoxelGrid};
+use crate::geometry::{self, FfdLattice, Normalization, NormalizationKind, SurfaceNormals, TriMesh, Vec3, VoxelGrid};
 use crate::progress::Progress;
 
 /// A binvox grid is used only when at least this fraction of the shape's surface samples
@@ -29,13 +29,13 @@ pub struct PrepareSummary {
 }
 
 /// Computes the cache file of every shape of `index` (in parallel), skipping those whose
-/// file already exists and is valid unless `rebuild`. A shape that fails (unreadable or
+/// file already exists and is valid unless `existing` is [`ExistingFiles::Rebuild`]. A shape that fails (unreadable or
 /// degenerate mesh) is reported in the summary and through `progress.warn`, not fatal;
 /// only a failure to write into the cache folder stops the run.
 pub fn prepare_cache(
     index: &ShapeIndex,
     cache: &ShapeCache,
-    rebuild: bool,
+    existing: ExistingFiles,
     progress: &dyn Progress,
 ) -> Result<PrepareSummary> {
     let config = cache.config();
@@ -46,7 +46,7 @@ pub fn prepare_cache(
     progress.start("prepare", index.len() as u64);
     let result = index.records().par_iter().try_for_each(|record| -> Result<()> {
         let path = cache.entry_path(&record.key);
-        if !rebuild && CachedShape::check(&path, config).is_ok() {
+        if existing == ExistingFiles::Reuse && CachedShape::check(&path, config).is_ok() {
             reused.fetch_add(1, Ordering::Relaxed);
             progress.advance(1);
             return Ok(());
@@ -90,9 +90,18 @@ pub fn prepare_shape(record: &ShapeRecord, config: &PrepareConfig) -> Result<(Ca
     let mesh = record.read_mesh()?;
     let mut warnings = Vec::new();
     let key_hash = record.key.stable_hash();
-    let sparse =
-        geometry::sample_surface(&mesh, config.sparse_points, derive_seed(&[config.seed, key_hash, 0]), false)?;
-    let dense = geometry::sample_surface(&mesh, config.dense_points, derive_seed(&[config.seed, key_hash, 1]), false)?;
+    let sparse = geometry::sample_surface(
+        &mesh,
+        config.sparse_points,
+        derive_seed(&[config.seed, key_hash, 0]),
+        SurfaceNormals::Omit,
+    )?;
+    let dense = geometry::sample_surface(
+        &mesh,
+        config.dense_points,
+        derive_seed(&[config.seed, key_hash, 1]),
+        SurfaceNormals::Omit,
+    )?;
 
     let res = config.voxel_resolution;
     let binvox = match record.read_voxels() {

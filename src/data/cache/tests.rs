@@ -29,15 +29,15 @@ fn shape(config: &PrepareConfig) -> CachedShape {
 fn entry_round_trips_and_partial_reads_match() {
     let dir = tempfile::tempdir().unwrap();
     let config = small_config();
-    let cache = ShapeCache::create(dir.path(), &config, false).unwrap();
+    let cache = ShapeCache::create(dir.path(), &config, ExistingFiles::Reuse).unwrap();
     let key = ShapeKey::new(Category::Bench, "b1");
     let s = shape(&config);
     s.write(&cache.entry_path(&key), &config).unwrap();
     assert!(cache.entry_path(&key).ends_with("02828884/b1.npz"));
     assert!(cache.is_valid(&key));
     assert_eq!(cache.read(&key).unwrap(), s);
-    assert_eq!(cache.read_points(&key, false).unwrap(), s.points);
-    assert_eq!(cache.read_points(&key, true).unwrap(), s.dense_points);
+    assert_eq!(cache.read_points(&key, SampleSet::Sparse).unwrap(), s.points);
+    assert_eq!(cache.read_points(&key, SampleSet::Dense).unwrap(), s.dense_points);
     let t = cache.read_template(&key).unwrap();
     assert_eq!((t.points, t.voxels, t.ffd_basis), (s.points.clone(), s.voxels.clone(), s.ffd_basis.clone()));
     // The file is a plain npz: io's reader sees the documented arrays.
@@ -65,7 +65,7 @@ fn entry_round_trips_and_partial_reads_match() {
 fn stale_or_corrupt_entries_are_invalid() {
     let dir = tempfile::tempdir().unwrap();
     let config = small_config();
-    let cache = ShapeCache::create(dir.path(), &config, false).unwrap();
+    let cache = ShapeCache::create(dir.path(), &config, ExistingFiles::Reuse).unwrap();
     let key = ShapeKey::new(Category::Sofa, "s");
     assert!(!cache.is_valid(&key), "missing file");
 
@@ -80,8 +80,13 @@ fn stale_or_corrupt_entries_are_invalid() {
     assert!(matches!(e, Error::Format { .. }) && e.to_string().contains("s.npz"), "{e}");
 
     // Reopening with another config is refused unless forced.
-    assert!(ShapeCache::create(dir.path(), &other, false).unwrap_err().to_string().contains("--force"));
-    assert_eq!(ShapeCache::create(dir.path(), &other, true).unwrap().config(), &other);
+    assert!(
+        ShapeCache::create(dir.path(), &other, ExistingFiles::Reuse)
+            .unwrap_err()
+            .to_string()
+            .contains("ExistingFiles::Rebuild")
+    );
+    assert_eq!(ShapeCache::create(dir.path(), &other, ExistingFiles::Rebuild).unwrap().config(), &other);
     assert_eq!(ShapeCache::open(dir.path()).unwrap().config(), &other);
 }
 

@@ -53,7 +53,7 @@ impl Surface {
         (le, self.chord0 * (1.0 - (1.0 - self.taper) * f))
     }
 
-    fn mesh(&self) -> TriMesh {
+    fn mesh(&self) -> Result<TriMesh> {
         let ring = |z: f32, t: f32| {
             let (le, c) = self.at(z);
             airfoil_xy(le, c, t, z, AIRFOIL)
@@ -63,7 +63,7 @@ impl Surface {
 }
 
 /// A vertical fin from height `y0` to `y0 + height`, centred on z = 0 (lofted along y).
-fn fin(le_x: f32, chord: f32, taper: f32, sweep_deg: f32, y0: f32, height: f32, t: f32) -> TriMesh {
+fn fin(le_x: f32, chord: f32, taper: f32, sweep_deg: f32, y0: f32, height: f32, t: f32) -> Result<TriMesh> {
     let tip_le = le_x - height * sweep_deg.to_radians().tan();
     loft(&[airfoil_xz(le_x, chord, t, y0, AIRFOIL), airfoil_xz(tip_le, chord * taper, t, y0 + height, AIRFOIL)])
 }
@@ -98,7 +98,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         rings.push(ring_yz([x_tail0 - s * tail_len, tail_y(s), 0.0], oval * r, r, 16));
     }
     rings.reverse(); // tail first, so that stations go along +x
-    a.add(loft(&rings));
+    a.add(loft(&rings)?);
 
     // Wings.
     let high_wing = kind == Kind::Prop && d.chance(0.7);
@@ -137,7 +137,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         z0: 0.3 * rf,
         z1: 0.5 * span,
     };
-    a.add_pair(wing.mesh());
+    a.add_pair(wing.mesh()?);
     let mut desc = vec![format!(
         "airplane: {kind:?}, fuselage r {rf:.3}, wing span {span:.2} chord {chord:.2} taper {taper:.2} sweep {sweep:.0} dihedral {dihedral:.1}{}",
         if high_wing { " high" } else { "" }
@@ -145,7 +145,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     .to_lowercase()];
     if kind == Kind::Airliner && d.chance(0.4) {
         let (le, c) = wing.at(wing.z1);
-        let winglet = fin(le[0] - 0.2 * c, 0.7 * c, 0.5, 35.0, le[1], 0.06 * span, 0.1);
+        let winglet = fin(le[0] - 0.2 * c, 0.7 * c, 0.5, 35.0, le[1], 0.06 * span, 0.1)?;
         a.add_pair(mapped(&winglet, |p| [p[0], p[1], p[2] + wing.z1 - 0.003]));
         desc.push("winglets".into());
     }
@@ -190,8 +190,8 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let z = wing.z0 + f * (wing.z1 - wing.z0);
                 let (le, c) = wing.at(z);
                 let (front, y) = (le[0] + 0.4 * len, le[1] - re - 0.01);
-                a.add_pair(rod([front - len, y, z], [front, y, z], 0.75 * re, re, 14));
-                a.add_pair(cuboid([le[0] - 0.2 * c, y + 0.5 * re, z], [0.3 * c, 0.5 * re + 0.01, 0.15 * re]));
+                a.add_pair(rod([front - len, y, z], [front, y, z], 0.75 * re, re, 14)?);
+                a.add_pair(cuboid([le[0] - 0.2 * c, y + 0.5 * re, z], [0.3 * c, 0.5 * re + 0.01, 0.15 * re])?);
             }
             desc.push(format!("{} engines", 2 * per_side));
         }
@@ -200,8 +200,8 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             let len = re * d.range(3.0, 4.0);
             let x = x_tail0 - 0.1 * tail_len;
             let (y, z) = (tail_y(0.1) + 0.4 * rf, rf + 1.2 * re);
-            a.add_pair(rod([x - len, y, z], [x, y, z], 0.8 * re, re, 14));
-            a.add_pair(cuboid([x - 0.5 * len, y, 0.5 * z], [0.3 * len, 0.2 * re, 0.5 * z]));
+            a.add_pair(rod([x - len, y, z], [x, y, z], 0.8 * re, re, 14)?);
+            a.add_pair(cuboid([x - 0.5 * len, y, 0.5 * z], [0.3 * len, 0.2 * re, 0.5 * z])?);
             desc.push("rear engines".into());
         }
         Kind::Prop => {
@@ -213,9 +213,9 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let y = le[1] - if high_wing { 0.8 } else { 0.3 } * re; // hung under a high wing
                 let prop_r = prop_r.min(0.9 * (tail_top - y));
                 let front = le[0] + 0.35 * c;
-                a.add_pair(rod([front - 1.1 * c, y, z], [front, y, z], 0.6 * re, re, 12));
-                a.add_pair(rod([front, y, z], [front + 0.5 * re, y, z], 0.7 * re, 0.15 * re, 12));
-                a.add_pair(cuboid([front + 0.1 * re, y, z], [0.006, prop_r, 0.015]));
+                a.add_pair(rod([front - 1.1 * c, y, z], [front, y, z], 0.6 * re, re, 12)?);
+                a.add_pair(rod([front, y, z], [front + 0.5 * re, y, z], 0.7 * re, 0.15 * re, 12)?);
+                a.add_pair(cuboid([front + 0.1 * re, y, z], [0.006, prop_r, 0.015])?);
                 desc.push("twin propellers".into());
             } else {
                 a.add(rod(
@@ -224,15 +224,15 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                     0.35 * rf,
                     0.06 * rf,
                     12,
-                ));
+                )?);
                 let prop_r = prop_r.min(0.9 * tail_top);
-                a.add(cuboid([x_nose + 0.015, 0.0, 0.0], [0.006, prop_r, 0.02]));
+                a.add(cuboid([x_nose + 0.015, 0.0, 0.0], [0.006, prop_r, 0.02])?);
                 desc.push("nose propeller".into());
             }
         }
         Kind::Fighter => {
-            a.add(rod([x_tail - 0.04, tail_y(1.0), 0.0], [x_tail + 0.02, tail_y(1.0), 0.0], 0.55 * rf, 0.6 * rf, 14));
-            a.add_pair(cuboid([0.1 * lf, -0.1 * rf, 0.95 * rf], [0.12 * lf, 0.45 * rf, 0.35 * rf]));
+            a.add(rod([x_tail - 0.04, tail_y(1.0), 0.0], [x_tail + 0.02, tail_y(1.0), 0.0], 0.55 * rf, 0.6 * rf, 14)?);
+            a.add_pair(cuboid([0.1 * lf, -0.1 * rf, 0.95 * rf], [0.12 * lf, 0.45 * rf, 0.35 * rf])?);
             desc.push("intakes".into());
         }
     }
@@ -241,20 +241,20 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let tail_x = x_tail + ch + 0.02;
     match tail {
         Tail::Conventional => {
-            a.add(fin(fin_le, cf, taper_f, sweep_f, fin_y, hf, 0.1));
-            a.add_pair(stab([tail_x, tail_y(0.85)], 0.2 * rf).mesh());
+            a.add(fin(fin_le, cf, taper_f, sweep_f, fin_y, hf, 0.1)?);
+            a.add_pair(stab([tail_x, tail_y(0.85)], 0.2 * rf).mesh()?);
         }
         Tail::T => {
-            a.add(fin(fin_le, cf, taper_f, sweep_f, fin_y, hf, 0.12));
+            a.add(fin(fin_le, cf, taper_f, sweep_f, fin_y, hf, 0.12)?);
             let top_le = fin_le - hf * sweep_f.to_radians().tan();
-            a.add_pair(stab([top_le + 0.2 * ch, fin_y + 0.95 * hf], 0.005).mesh());
+            a.add_pair(stab([top_le + 0.2 * ch, fin_y + 0.95 * hf], 0.005).mesh()?);
         }
         Tail::TwinFin => {
-            a.add_pair(stab([tail_x, tail_y(0.85)], 0.2 * rf).mesh());
+            a.add_pair(stab([tail_x, tail_y(0.85)], 0.2 * rf).mesh()?);
             let cant = d.range(10.0, 25.0);
             let z = 0.35 * stab_span;
             let one = rotate_x(
-                &fin(fin_le, cf, taper_f, sweep_f, fin_y - 0.3 * rf, hf, 0.08),
+                &fin(fin_le, cf, taper_f, sweep_f, fin_y - 0.3 * rf, hf, 0.08)?,
                 cant.to_radians(),
                 [0.0, fin_y, 0.0],
             );
@@ -262,7 +262,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         }
         Tail::V => {
             let cant = d.range(35.0, 45.0);
-            let one = fin(fin_le, cf, taper_f, sweep_f, fin_y - 0.3 * rf, 1.1 * hf, 0.1);
+            let one = fin(fin_le, cf, taper_f, sweep_f, fin_y - 0.3 * rf, 1.1 * hf, 0.1)?;
             a.add_pair(rotate_x(&one, cant.to_radians(), [0.0, fin_y - 0.3 * rf, 0.0]));
         }
     }

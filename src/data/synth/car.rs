@@ -96,7 +96,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         (0.5 * len, clearance + 0.1, nose_h - 0.08, hw - 0.12),
     ];
     let rings: Vec<_> = stations.iter().map(|&(x, y0, y1, h)| rounded_rect_yz(x, y0, y1, h, r_body, 3)).collect();
-    a.add(loft(&rings));
+    a.add(loft(&rings)?);
 
     // Cabin: windshield, roof, rear window.
     let x_w1 = x_w0 - cabin_h / rake.to_radians().tan();
@@ -112,7 +112,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         cabin_section(x_r0, belt - 0.05, roof, hw - 0.04, hw * tumble, 0.08),
         cabin_section(x_r1, belt - 0.05, low, hw - 0.05, hw - 0.1, 0.02),
     ];
-    a.add(loft(&cabin));
+    a.add(loft(&cabin)?);
 
     // Wheels and hubs on the +z side, mirrored.
     let wheelbase = len * d.range(0.56, 0.64);
@@ -121,11 +121,11 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let ww = d.range(0.18, 0.3);
     let z_out = hw + d.range(-0.02, 0.03);
     for x in [x_front, x_front - wheelbase] {
-        a.add_pair(rod([x, wheel_r, z_out - ww], [x, wheel_r, z_out], wheel_r, wheel_r, 18));
-        a.add_pair(rod([x, wheel_r, z_out - 0.02], [x, wheel_r, z_out + 0.015], 0.6 * wheel_r, 0.5 * wheel_r, 12));
+        a.add_pair(rod([x, wheel_r, z_out - ww], [x, wheel_r, z_out], wheel_r, wheel_r, 18)?);
+        a.add_pair(rod([x, wheel_r, z_out - 0.02], [x, wheel_r, z_out + 0.015], 0.6 * wheel_r, 0.5 * wheel_r, 12)?);
     }
     // Side mirrors.
-    a.add_pair(cuboid([x_w0 - 0.1, belt + 0.08, hw + 0.06], [0.06, 0.05, 0.07]));
+    a.add_pair(cuboid([x_w0 - 0.1, belt + 0.08, hw + 0.06], [0.06, 0.05, 0.07])?);
 
     let mut desc = vec![format!(
         "car: {body:?} {len:.2} x {width:.2}, belt {belt:.2}, roof {roof:.2}, cabin {x_r1:.2}..{x_w0:.2}, wheels r {wheel_r:.2} base {wheelbase:.2}"
@@ -137,16 +137,16 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         let (by0, by1) = (belt - 0.35, belt + 0.1);
         let wt = 0.04;
         let mid = 0.5 * (bx0 + bx1);
-        a.add(cuboid([mid, by0, 0.0], [0.5 * (bx1 - bx0), 0.03, hw - 0.02]));
-        a.add_pair(cuboid([mid, 0.5 * (by0 + by1), hw - 0.02 - wt], [0.5 * (bx1 - bx0), 0.5 * (by1 - by0), wt]));
-        a.add(cuboid([bx0 + wt, 0.5 * (by0 + by1), 0.0], [wt, 0.5 * (by1 - by0), hw - 0.02]));
-        a.add(cuboid([bx1 - wt, 0.5 * (by0 + by1), 0.0], [wt, 0.5 * (by1 - by0), hw - 0.02]));
+        a.add(cuboid([mid, by0, 0.0], [0.5 * (bx1 - bx0), 0.03, hw - 0.02])?);
+        a.add_pair(cuboid([mid, 0.5 * (by0 + by1), hw - 0.02 - wt], [0.5 * (bx1 - bx0), 0.5 * (by1 - by0), wt])?);
+        a.add(cuboid([bx0 + wt, 0.5 * (by0 + by1), 0.0], [wt, 0.5 * (by1 - by0), hw - 0.02])?);
+        a.add(cuboid([bx1 - wt, 0.5 * (by0 + by1), 0.0], [wt, 0.5 * (by1 - by0), hw - 0.02])?);
         desc.push("bed".into());
     } else if d.chance(if body == Body::Sports { 0.6 } else { 0.2 }) {
         let y = tail_h + d.range(0.1, 0.2);
         let x = -0.5 * len + d.range(0.12, 0.25);
-        a.add(rounded_box([x, y, 0.0], [d.range(0.1, 0.16), 0.018, hw - 0.08], 0.015, 1));
-        a.add_pair(cuboid([x, 0.5 * (y + tail_h) - 0.02, 0.6 * hw], [0.04, 0.5 * (y - tail_h) + 0.03, 0.015]));
+        a.add(rounded_box([x, y, 0.0], [d.range(0.1, 0.16), 0.018, hw - 0.08], 0.015, 1)?);
+        a.add_pair(cuboid([x, 0.5 * (y + tail_h) - 0.02, 0.6 * hw], [0.04, 0.5 * (y - tail_h) + 0.03, 0.015])?);
         desc.push("spoiler".into());
     }
     let color = d.color(&PALETTE, 15.0);

@@ -48,7 +48,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let mut desc = vec![format!("seat {w:.2} x {depth:.2} x {t:.2} at {h:.2}")];
 
     let seat_round = d.range(0.2, 0.9) * 0.5 * t;
-    a.add(rounded_box([0.0, h - 0.5 * t, 0.0], [0.5 * depth, 0.5 * t, 0.5 * w], seat_round, 1));
+    a.add(rounded_box([0.0, h - 0.5 * t, 0.0], [0.5 * depth, 0.5 * t, 0.5 * w], seat_round, 1)?);
 
     match base {
         Base::FourLegs => {
@@ -61,7 +61,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             for sx in [1.0f32, -1.0] {
                 let top = [sx * xt, top_y, zt];
                 let foot = [sx * (xt + splay), 0.0, zt + splay];
-                a.add_pair(leg_part(leg, foot, top, 0.5 * lt));
+                a.add_pair(leg_part(leg, foot, top, 0.5 * lt)?);
             }
             desc.push(format!("4 {leg:?} legs {lt:.3} splay {splay:.2}").to_lowercase());
             if d.chance(0.35) {
@@ -70,10 +70,10 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let f = ys / top_y;
                 let at = |sx: f32| [sx * (xt + splay * (1.0 - f)), ys, zt + splay * (1.0 - f)];
                 let r = 0.3 * lt;
-                a.add_pair(rod(at(-1.0), at(1.0), r, r, 8));
+                a.add_pair(rod(at(-1.0), at(1.0), r, r, 8)?);
                 if d.chance(0.5) {
                     let z = zt + splay * (1.0 - f);
-                    a.add(rod([0.0, ys, -z], [0.0, ys, z], r, r, 8));
+                    a.add(rod([0.0, ys, -z], [0.0, ys, z], r, r, 8)?);
                 }
                 desc.push("stretchers".into());
             }
@@ -84,14 +84,14 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             let hub_y = d.range(0.06, 0.10);
             let col_r = d.range(0.02, 0.035);
             let caster = d.range(0.02, 0.03);
-            a.add(rod([0.0, hub_y - 0.03, 0.0], [0.0, bottom + 0.005, 0.0], col_r, col_r, 12));
+            a.add(rod([0.0, hub_y - 0.03, 0.0], [0.0, bottom + 0.005, 0.0], col_r, col_r, 12)?);
             if d.chance(0.5) {
                 let cover = d.range(1.3, 1.8) * col_r;
-                a.add(rod([0.0, hub_y - 0.03, 0.0], [0.0, hub_y + d.range(0.1, 0.2), 0.0], cover, cover, 12));
+                a.add(rod([0.0, hub_y - 0.03, 0.0], [0.0, hub_y + d.range(0.1, 0.2), 0.0], cover, cover, 12)?);
             }
-            a.add(cuboid([0.0, bottom - 0.02, 0.0], [0.09, 0.02, 0.08]));
-            let spoke = beam([0.0, hub_y, 0.0], [len, 2.0 * caster, 0.0], 0.022, 0.014, [0.0, 1.0, 0.0]);
-            let wheel = uv_sphere([len, caster, 0.0], caster, 6, 8);
+            a.add(cuboid([0.0, bottom - 0.02, 0.0], [0.09, 0.02, 0.08])?);
+            let spoke = beam([0.0, hub_y, 0.0], [len, 2.0 * caster, 0.0], 0.022, 0.014, [0.0, 1.0, 0.0])?;
+            let wheel = uv_sphere([len, caster, 0.0], caster, 6, 8)?;
             for k in 0..spokes {
                 let angle = TAU * k as f32 / spokes as f32;
                 a.add(rotate_y(&spoke, angle, [0.0; 3]));
@@ -103,18 +103,18 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             let r = d.range(0.01, 0.018);
             let z = 0.5 * w - d.range(0.0, 0.03);
             let x = 0.5 * depth + d.range(0.0, 0.05);
-            a.add_pair(rod([-x, r, z], [x, r, z], r, r, 8));
+            a.add_pair(rod([-x, r, z], [x, r, z], r, r, 8)?);
             let lean = d.range(0.0, 0.08);
-            a.add_pair(rod([x - 0.01, r, z], [x - 0.01 - lean, bottom + 0.005, z], r, r, 8));
-            a.add_pair(rod([-x + 0.01, r, z], [-x + 0.01 + lean, bottom + 0.005, z], r, r, 8));
+            a.add_pair(rod([x - 0.01, r, z], [x - 0.01 - lean, bottom + 0.005, z], r, r, 8)?);
+            a.add_pair(rod([-x + 0.01, r, z], [-x + 0.01 + lean, bottom + 0.005, z], r, r, 8)?);
             desc.push("sled base".into());
         }
         Base::Pedestal => {
             let col_r = d.range(0.03, 0.06);
             let base_r = d.range(0.18, 0.27);
             let base_h = d.range(0.015, 0.05);
-            a.add(rod([0.0, 0.01, 0.0], [0.0, bottom + 0.005, 0.0], col_r, col_r * d.range(0.6, 1.0), 16));
-            a.add(rod([0.0, 0.0, 0.0], [0.0, base_h, 0.0], base_r, base_r * d.range(0.4, 1.0), 24));
+            a.add(rod([0.0, 0.01, 0.0], [0.0, bottom + 0.005, 0.0], col_r, col_r * d.range(0.6, 1.0), 16)?);
+            a.add(rod([0.0, 0.0, 0.0], [0.0, base_h, 0.0], base_r, base_r * d.range(0.4, 1.0), 24)?);
             desc.push(format!("pedestal base r {base_r:.2}"));
         }
     }
@@ -132,7 +132,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let pw = d.range(0.025, 0.045); // post width
     if style != Back::Solid || gap > 0.0 {
         back_pairs
-            .push(cuboid([xb, h + 0.5 * bh - 0.5 * t, 0.5 * bw - 0.5 * pw], [0.5 * bt, 0.5 * (bh + t), 0.5 * pw]));
+            .push(cuboid([xb, h + 0.5 * bh - 0.5 * t, 0.5 * bw - 0.5 * pw], [0.5 * bt, 0.5 * (bh + t), 0.5 * pw])?);
     }
     match style {
         Back::Solid => {
@@ -142,21 +142,24 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 [0.5 * bt, 0.5 * ph, 0.5 * bw],
                 d.range(0.2, 0.9) * 0.5 * bt,
                 2,
-            ));
+            )?);
             desc.push(format!("solid back {bh:.2}"));
         }
         Back::Slats | Back::Rails => {
             let rh = d.range(0.04, 0.12); // top rail height
-            back.push(rounded_box([xb, h + bh - 0.5 * rh, 0.0], [0.5 * bt, 0.5 * rh, 0.5 * bw], 0.4 * bt, 1));
+            back.push(rounded_box([xb, h + bh - 0.5 * rh, 0.0], [0.5 * bt, 0.5 * rh, 0.5 * bw], 0.4 * bt, 1)?);
             if style == Back::Slats {
                 let n = d.int(2, 6);
                 let sw = d.range(0.015, 0.04);
                 let span = bw - 2.0 * pw;
                 let (offsets, centre) = symmetric_offsets(n, span / (n + 1) as f32);
-                let slat = |z: f32| cuboid([xb, h + 0.5 * (bh - rh), z], [0.4 * bt, 0.5 * (bh - rh) + 0.005, 0.5 * sw]);
-                offsets.iter().for_each(|&z| back_pairs.push(slat(z)));
+                let slat =
+                    |z: f32| cuboid([xb, h + 0.5 * (bh - rh), z], [0.4 * bt, 0.5 * (bh - rh) + 0.005, 0.5 * sw]);
+                for &z in &offsets {
+                    back_pairs.push(slat(z)?);
+                }
                 if centre {
-                    back.push(slat(0.0));
+                    back.push(slat(0.0)?);
                 }
                 desc.push(format!("back of {n} slats {bh:.2}"));
             } else {
@@ -164,7 +167,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let rail_h = d.range(0.02, 0.05);
                 for i in 0..n {
                     let y = h + 0.1 * bh + (bh - rh - 0.1 * bh) * i as f32 / n as f32;
-                    back.push(cuboid([xb, y, 0.0], [0.4 * bt, 0.5 * rail_h, 0.5 * bw - 0.5 * pw]));
+                    back.push(cuboid([xb, y, 0.0], [0.4 * bt, 0.5 * rail_h, 0.5 * bw - 0.5 * pw])?);
                 }
                 desc.push(format!("back of {n} rails {bh:.2}"));
             }
@@ -187,27 +190,27 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         let len = depth * d.range(0.6, 0.95);
         let z = 0.5 * w - 0.5 * aw + d.range(0.0, 0.03);
         let x0 = -0.5 * depth;
-        a.add_pair(rounded_box([x0 + 0.5 * len, h + ah, z], [0.5 * len, 0.5 * at, 0.5 * aw], 0.45 * at.min(aw), 1));
+        a.add_pair(rounded_box([x0 + 0.5 * len, h + ah, z], [0.5 * len, 0.5 * at, 0.5 * aw], 0.45 * at.min(aw), 1)?);
         if d.chance(0.3) {
-            a.add_pair(cuboid([x0 + 0.5 * len, h + 0.5 * ah - 0.5 * t, z], [0.5 * len, 0.5 * (ah + t), 0.3 * aw]));
+            a.add_pair(cuboid([x0 + 0.5 * len, h + 0.5 * ah - 0.5 * t, z], [0.5 * len, 0.5 * (ah + t), 0.3 * aw])?);
             desc.push("panel arms".into());
         } else {
             let r = 0.35 * aw;
             let xf = x0 + len - 0.04;
-            a.add_pair(rod([xf, h - 0.5 * t, z], [xf, h + ah, z], r, r, 8));
+            a.add_pair(rod([xf, h - 0.5 * t, z], [xf, h + ah, z], r, r, 8)?);
             desc.push("post arms".into());
         }
     }
     if d.chance(0.25) {
         let ct = d.range(0.04, 0.09);
-        a.add(rounded_box([0.0, h + 0.5 * ct - 0.005, 0.0], [0.47 * depth, 0.5 * ct, 0.47 * w], 0.45 * ct, 2));
+        a.add(rounded_box([0.0, h + 0.5 * ct - 0.005, 0.0], [0.47 * depth, 0.5 * ct, 0.47 * w], 0.45 * ct, 2)?);
         desc.push("cushion".into());
     }
     let color = d.color(&PALETTE, 18.0);
     a.finish(color, format!("chair: {}", desc.join(", ")))
 }
 
-fn leg_part(leg: Leg, foot: [f32; 3], top: [f32; 3], half: f32) -> TriMesh {
+fn leg_part(leg: Leg, foot: [f32; 3], top: [f32; 3], half: f32) -> Result<TriMesh> {
     match leg {
         Leg::Square => beam(foot, top, 0.85 * half, half, [1.0, 0.0, 0.0]),
         Leg::Round => rod(foot, top, half, half, 10),

@@ -1,4 +1,4 @@
-//! `deformnet synth`: writes the procedural shapes in the real datasets' layouts
+//! The dataset writer: the procedural shapes in the real datasets' layouts
 //! (ShapeNetCore v1, ShapeNetRendering, ShapeNetVox32; see datasets/LAYOUT.md), so every
 //! loader runs unchanged on it.
 
@@ -9,10 +9,11 @@ use std::path::Path;
 use rayon::prelude::*;
 use serde::Serialize;
 
-use super::key::derive_seed;
-use super::layout::{self, RENDERING_METADATA_TXT, RENDERINGS_TXT, ShapeNetVersion};
-use super::roots::{SYNTH_RENDERING_DIR, SYNTH_SHAPENET_DIR, SYNTH_VOXEL_DIR};
-use super::{Category, DatasetRoots, ShapeKey, synth};
+use super as synth;
+use crate::data::key::derive_seed;
+use crate::data::layout::{self, RENDERING_METADATA_TXT, RENDERINGS_TXT, ShapeNetVersion};
+use crate::data::roots::{SYNTH_RENDERING_DIR, SYNTH_SHAPENET_DIR, SYNTH_VOXEL_DIR};
+use crate::data::{Category, DatasetRoots, ShapeKey};
 use crate::progress::Progress;
 use crate::render::{Camera, R2N2_IMAGE_SIZE};
 use crate::{Error, Result};
@@ -114,7 +115,7 @@ pub fn write_synthetic(out: impl AsRef<Path>, config: &SynthConfig, progress: &d
         if occupied {
             if !config.overwrite {
                 return Err(Error::InvalidArgument(format!(
-                    "{} already exists and is not empty; choose another --out or pass --overwrite",
+                    "{} already exists and is not empty; write to another folder or set `SynthConfig::overwrite`",
                     dir.display()
                 )));
             }

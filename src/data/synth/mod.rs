@@ -11,6 +11,7 @@ mod assembly;
 mod bench;
 mod car;
 mod chair;
+mod dataset;
 mod dice;
 mod parts;
 mod sofa;
@@ -19,6 +20,7 @@ mod views;
 #[cfg(test)]
 mod tests;
 
+pub use dataset::{MAX_SYNTH_VIEWS, SYNTH_MANIFEST, SynthConfig, SynthSummary, synth_shape_id, write_synthetic};
 pub use views::{AZIMUTH_RANGE, DISTANCE_RATIO_RANGE, ELEVATION_RANGE, sample_views};
 
 use rand::SeedableRng;

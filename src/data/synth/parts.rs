@@ -8,12 +8,13 @@
 use std::collections::HashMap;
 use std::f32::consts::{FRAC_PI_4, PI, TAU};
 
+use crate::Result;
 use crate::geometry::{TriMesh, Vec3, cross, dot, norm, sub};
 
 /// A box with rounded edges and corners: the Minkowski sum of a box and a sphere of
 /// `radius`, tessellated as a cube-sphere with `steps` segments per rounded quarter.
 /// `radius` is clamped so that the flat part of every side keeps some width.
-pub fn rounded_box(center: Vec3, half: Vec3, radius: f32, steps: usize) -> TriMesh {
+pub fn rounded_box(center: Vec3, half: Vec3, radius: f32, steps: usize) -> Result<TriMesh> {
     let m = steps.max(1);
     let r = radius.clamp(1e-4, 0.9 * half[0].min(half[1]).min(half[2]));
     let inner = half.map(|h| h - r);
@@ -64,13 +65,13 @@ pub fn rounded_box(center: Vec3, half: Vec3, radius: f32, steps: usize) -> TriMe
             }
         }
     }
-    TriMesh::new(vertices, triangles).expect("rounded box indices are in range")
+    TriMesh::new(vertices, triangles)
 }
 
 /// A closed tube through `rings` (each a closed polygon with the same number of points, in
 /// order around the tube), capped at both ends with fans around the end rings' centroids.
 /// The end rings must be star-shaped around their centroids (convex sections are).
-pub fn loft(rings: &[Vec<Vec3>]) -> TriMesh {
+pub fn loft(rings: &[Vec<Vec3>]) -> Result<TriMesh> {
     assert!(rings.len() >= 2 && rings[0].len() >= 3, "loft needs two rings of 3+ points");
     let k = rings[0].len();
     assert!(rings.iter().all(|r| r.len() == k), "loft rings must have equal lengths");
@@ -95,7 +96,7 @@ pub fn loft(rings: &[Vec<Vec3>]) -> TriMesh {
         triangles.push([c0, id(0, j + 1), id(0, j)]);
         triangles.push([c1, id(last, j), id(last, j + 1)]);
     }
-    outward(TriMesh::new(vertices, triangles).expect("loft indices are in range"))
+    Ok(outward(TriMesh::new(vertices, triangles)?))
 }
 
 /// Flips every face if the mesh's signed volume is negative (faces pointing inwards).
@@ -160,14 +161,14 @@ pub fn rotate_x(mesh: &TriMesh, angle: f32, pivot: Vec3) -> TriMesh {
 
 /// A cylinder (or cone frustum) between two points, with an even segment count so that
 /// parts centred on z = 0 stay symmetric.
-pub fn rod(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> TriMesh {
+pub fn rod(a: Vec3, b: Vec3, r0: f32, r1: f32, segments: usize) -> Result<TriMesh> {
     crate::geometry::primitives::frustum(a, b, r0, r1, segments.div_ceil(2) * 2)
 }
 
 /// A square-section beam from `a` to `b` (a loft of two squares), `half0` and `half1` the
 /// half sides at each end; the square's sides are aligned with `side` projected
 /// perpendicular to the beam.
-pub fn beam(a: Vec3, b: Vec3, half0: f32, half1: f32, side: Vec3) -> TriMesh {
+pub fn beam(a: Vec3, b: Vec3, half0: f32, half1: f32, side: Vec3) -> Result<TriMesh> {
     let w = unit(sub(b, a));
     let u = unit(sub(side, scale(w, dot(side, w))));
     let v = cross(w, u);
@@ -294,7 +295,7 @@ mod tests {
         // 8abc + 8r(ab + bc + ca) + 2 pi r^2 (a + b + c) + 4/3 pi r^3
         // (the box, six face slabs, twelve quarter cylinders, eight ball octants).
         let (half, r) = ([0.5f32, 0.3, 0.2], 0.1f32);
-        let m = rounded_box([1.0, 2.0, 3.0], half, r, 12);
+        let m = rounded_box([1.0, 2.0, 3.0], half, r, 12).unwrap();
         let [a, b, c] = half.map(|h| (h - r) as f64);
         let r = r as f64;
         let pi = std::f64::consts::PI;
@@ -311,18 +312,18 @@ mod tests {
 
     #[test]
     fn loft_of_squares_is_a_closed_box() {
-        let m = beam([0.0, 0.0, 0.0], [0.0, 2.0, 0.0], 0.5, 0.5, [1.0, 0.0, 0.0]);
+        let m = beam([0.0, 0.0, 0.0], [0.0, 2.0, 0.0], 0.5, 0.5, [1.0, 0.0, 0.0]).unwrap();
         assert!((signed_volume(&m) - 2.0).abs() < 1e-5);
         assert!(is_closed_oriented(&m));
         // A frustum of squares: V = h/3 (A0 + A1 + sqrt(A0 A1)).
-        let m = beam([0.0, 0.0, 0.0], [0.0, 0.0, 3.0], 0.5, 0.25, [0.0, 1.0, 0.0]);
+        let m = beam([0.0, 0.0, 0.0], [0.0, 0.0, 3.0], 0.5, 0.25, [0.0, 1.0, 0.0]).unwrap();
         let expected = 3.0 / 3.0 * (1.0 + 0.25 + 0.5);
         assert!((signed_volume(&m) - expected).abs() < 1e-5);
     }
 
     #[test]
     fn mirror_and_rotations_keep_volume_and_orientation() {
-        let m = rounded_box([0.3, 0.1, 0.4], [0.2, 0.1, 0.1], 0.03, 2);
+        let m = rounded_box([0.3, 0.1, 0.4], [0.2, 0.1, 0.1], 0.03, 2).unwrap();
         let v = signed_volume(&m);
         for t in [
             mirror_z(&m),

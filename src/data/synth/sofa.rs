@@ -49,17 +49,17 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         [0.5 * depth, 0.5 * (yb - base_bottom), half_w],
         d.range(0.01, 0.05),
         1,
-    ));
+    )?);
     if legs_h > 0.0 {
         let r = d.range(0.02, 0.035);
         let taper = d.range(0.5, 1.0);
         let (x, z) = (0.5 * depth - 0.07, half_w - 0.07);
         let leg = |x: f32, z: f32| rod([x, 0.0, z], [x, legs_h + 0.01, z], r * taper, r, 10);
-        a.add_pair(leg(x, z));
-        a.add_pair(leg(-x, z));
+        a.add_pair(leg(x, z)?);
+        a.add_pair(leg(-x, z)?);
         if n >= 3 {
-            a.add(leg(x, 0.0));
-            a.add(leg(-x, 0.0));
+            a.add(leg(x, 0.0)?);
+            a.add(leg(-x, 0.0)?);
         }
         desc.push(format!("feet {legs_h:.2}"));
     } else {
@@ -73,10 +73,10 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
     };
     let (offsets, centre) = symmetric_offsets(n, sw);
     for &z in &offsets {
-        a.add_pair(cushion(z));
+        a.add_pair(cushion(z)?);
     }
     if centre {
-        a.add(cushion(0.0));
+        a.add(cushion(0.0)?);
     }
 
     // Back: one block, or a thinner frame with one cushion per seat; tilted backwards.
@@ -90,7 +90,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
             [0.5 * bt, 0.5 * (top - yb + 0.05), back_half_w],
             0.3 * bt,
             2,
-        )));
+        )?));
         desc.push(format!("block back {bh:.2}"));
     } else {
         let frame_t = 0.45 * bt;
@@ -98,21 +98,21 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
         a.add(tilted(cuboid(
             [-0.5 * depth + 0.5 * frame_t, 0.5 * (yb - 0.05 + top), 0.0],
             [0.5 * frame_t, 0.5 * (top - yb + 0.05), back_half_w],
-        )));
+        )?));
         let cx = -0.5 * depth + frame_t + 0.3 * bt;
         let cushion = |z: f32| {
-            tilted(rounded_box(
+            Ok::<_, crate::Error>(tilted(rounded_box(
                 [cx, ys + 0.5 * bh - 0.01, z],
                 [0.3 * bt + 0.01, 0.5 * bh, 0.5 * sw - 0.01],
                 0.25 * bt,
                 2,
-            ))
+            )?))
         };
         for &z in &offsets {
-            a.add_pair(cushion(z));
+            a.add_pair(cushion(z)?);
         }
         if centre {
-            a.add(cushion(0.0));
+            a.add(cushion(0.0)?);
         }
         desc.push(format!("cushioned back {bh:.2}"));
     }
@@ -135,7 +135,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                     [0.5 * (xa1 - xa0), 0.5 * (top - base_bottom), 0.5 * aw],
                     r,
                     2,
-                ));
+                )?);
             }
             Arm::Rolled => {
                 let roll = 0.55 * aw;
@@ -144,9 +144,9 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                     [0.5 * (xa1 - xa0), 0.5 * (top - roll - base_bottom), 0.5 * aw],
                     0.1 * aw,
                     1,
-                ));
+                )?);
                 let zr = z + 0.1 * aw;
-                a.add_pair(rod([xa0, top - roll, zr], [xa1 + 0.02, top - roll, zr], roll, roll, 16));
+                a.add_pair(rod([xa0, top - roll, zr], [xa1 + 0.02, top - roll, zr], roll, roll, 16)?);
             }
             Arm::Sloped => {
                 let front_top = ys + ah * d.range(0.2, 0.6);
@@ -155,7 +155,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                         .iter()
                         .map(|&(x, y1)| rounded_rect_yz(x, base_bottom, y1, 0.5 * aw, r.max(0.01), 2))
                         .collect();
-                a.add_pair(mapped(&loft(&rings), |p| [p[0], p[1], p[2] + z]));
+                a.add_pair(mapped(&loft(&rings)?, |p| [p[0], p[1], p[2] + z]));
             }
             Arm::None => {}
         }

@@ -37,13 +37,8 @@ fn read_parts(path: &Path, want_faces: bool) -> Result<Parts> {
     let bad = |m: String| Error::format(path, m);
     let file = std::fs::File::open(path).map_err(|e| Error::io(path, e))?;
     let mut reader = Reader::new(BufReader::new(file));
-    let header = Parser::<SkipRow>::new()
-        .read_header(&mut reader)
-        .map_err(|e| bad(format!("PLY header: {e}")))?;
-    let vertex_def = header
-        .elements
-        .get("vertex")
-        .ok_or_else(|| bad("PLY file has no `vertex` element".into()))?;
+    let header = Parser::<SkipRow>::new().read_header(&mut reader).map_err(|e| bad(format!("PLY header: {e}")))?;
+    let vertex_def = header.elements.get("vertex").ok_or_else(|| bad("PLY file has no `vertex` element".into()))?;
     let has_normals = vertex_layout(vertex_def).map_err(bad)?;
     if want_faces {
         let face_def = header
@@ -53,11 +48,7 @@ fn read_parts(path: &Path, want_faces: bool) -> Result<Parts> {
         face_layout(face_def).map_err(bad)?;
     }
 
-    let mut parts = Parts {
-        points: Vec::new(),
-        normals: None,
-        triangles: Vec::new(),
-    };
+    let mut parts = Parts { points: Vec::new(), normals: None, triangles: Vec::new() };
     let mut faces: Vec<FaceRow> = Vec::new();
     for (name, def) in &header.elements {
         let context = |e: ply_rs_bw::parser::ParseError| {
@@ -83,10 +74,7 @@ fn read_parts(path: &Path, want_faces: bool) -> Result<Parts> {
         }
     }
     let mut rest = Vec::new();
-    reader
-        .get_mut()
-        .read_to_end(&mut rest)
-        .map_err(|e| Error::io(path, e))?;
+    reader.get_mut().read_to_end(&mut rest).map_err(|e| Error::io(path, e))?;
     if !rest.iter().all(u8::is_ascii_whitespace) {
         let last = header.elements.keys().last().map(String::as_str).unwrap_or("");
         return Err(bad(format!(
@@ -116,10 +104,7 @@ fn vertex_layout(def: &ElementDef) -> std::result::Result<bool, String> {
     let check = |name: &str| match def.properties.get(name) {
         None => Ok(false),
         Some(p) if is_real(&p.data_type) => Ok(true),
-        Some(p) => Err(format!(
-            "vertex property `{name}` must be float or double, found {:?}",
-            p.data_type
-        )),
+        Some(p) => Err(format!("vertex property `{name}` must be float or double, found {:?}", p.data_type)),
     };
     for axis in ["x", "y", "z"] {
         if !check(axis)? {
@@ -139,10 +124,9 @@ fn face_layout(def: &ElementDef) -> std::result::Result<(), String> {
         return Err("the face element has no `vertex_indices` or `vertex_index` list".into());
     };
     match &p.data_type {
-        PropertyType::List(_, ScalarType::Float | ScalarType::Double) | PropertyType::Scalar(_) => Err(format!(
-            "face property `{}` must be a list of integers, found {:?}",
-            p.name, p.data_type
-        )),
+        PropertyType::List(_, ScalarType::Float | ScalarType::Double) | PropertyType::Scalar(_) => {
+            Err(format!("face property `{}` must be a list of integers, found {:?}", p.name, p.data_type))
+        }
         PropertyType::List(..) => Ok(()),
     }
 }
@@ -152,13 +136,9 @@ fn fan_triangulate(rows: &[FaceRow]) -> std::result::Result<Vec<[u32; 3]>, Strin
     let mut out = Vec::with_capacity(rows.len());
     let mut corners = Vec::new();
     for (f, row) in rows.iter().enumerate() {
-        row.corners(&mut corners)
-            .map_err(|()| format!("face {f} has a negative vertex index"))?;
+        row.corners(&mut corners).map_err(|()| format!("face {f} has a negative vertex index"))?;
         if corners.len() < 3 {
-            return Err(format!(
-                "face {f} has {} vertex indices; a face needs at least 3",
-                corners.len()
-            ));
+            return Err(format!("face {f} has {} vertex indices; a face needs at least 3", corners.len()));
         }
         out.extend(corners.windows(2).skip(1).map(|w| [corners[0], w[0], w[1]]));
     }

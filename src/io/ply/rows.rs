@@ -17,9 +17,7 @@ const VERTEX_FIELDS: [&str; 6] = ["x", "y", "z", "nx", "ny", "nz"];
 
 impl VertexRow {
     pub fn new_with(p: Vec3, n: Vec3) -> Self {
-        VertexRow {
-            v: [p[0], p[1], p[2], n[0], n[1], n[2]],
-        }
+        VertexRow { v: [p[0], p[1], p[2], n[0], n[1], n[2]] }
     }
     pub fn p(&self) -> Vec3 {
         [self.v[0], self.v[1], self.v[2]]
@@ -67,10 +65,7 @@ pub(super) struct FaceRow {
 
 impl FaceRow {
     pub fn from_triangle(t: [i32; 3]) -> Self {
-        FaceRow {
-            ints: t.to_vec(),
-            ..Default::default()
-        }
+        FaceRow { ints: t.to_vec(), ..Default::default() }
     }
 
     /// The corners as `u32`, or `Err` when the file stores a negative index.
@@ -91,18 +86,10 @@ impl PropertyAccess for FaceRow {
         Self::default()
     }
     fn begin_list_int(&mut self, name: &str, _len: usize) -> BeginList<'_, i32> {
-        if INDEX_NAMES.contains(&name) {
-            BeginList::Fill(&mut self.ints)
-        } else {
-            BeginList::UseSetter
-        }
+        if INDEX_NAMES.contains(&name) { BeginList::Fill(&mut self.ints) } else { BeginList::UseSetter }
     }
     fn begin_list_uint(&mut self, name: &str, _len: usize) -> BeginList<'_, u32> {
-        if INDEX_NAMES.contains(&name) {
-            BeginList::Fill(&mut self.uints)
-        } else {
-            BeginList::UseSetter
-        }
+        if INDEX_NAMES.contains(&name) { BeginList::Fill(&mut self.uints) } else { BeginList::UseSetter }
     }
     fn set_property(&mut self, name: &str, property: Property) -> PropertyAccessResult {
         if !INDEX_NAMES.contains(&name) {

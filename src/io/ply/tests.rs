@@ -28,7 +28,7 @@ fn points_with_and_without_normals_round_trip_exactly() {
 #[test]
 fn meshes_round_trip_exactly() {
     let dir = tempfile::tempdir().unwrap();
-    let sphere = uv_sphere([0.3, 0.1, -0.2], 0.9, 6, 11);
+    let sphere = uv_sphere([0.3, 0.1, -0.2], 0.9, 6, 11).unwrap();
     let odd = TriMesh::new(awkward_points(9, 4), vec![[8, 0, 3], [2, 2, 5], [1, 7, 6]]).unwrap();
     for format in FORMATS {
         let p = dir.path().join(format!("{format:?}.ply"));
@@ -75,16 +75,7 @@ fn hand_written_ascii_mesh() {
     let dir = tempfile::tempdir().unwrap();
     let p = put(dir.path(), "hand.ply", HAND_WRITTEN);
     let m = read_ply_mesh(&p).unwrap();
-    assert_eq!(
-        m.vertices(),
-        &[
-            [0.0, 0.0, 0.0],
-            [1.0, 0.0, 0.0],
-            [1.0, 1.0, 0.0],
-            [0.0, 1.0, 0.0],
-            [0.5, 0.25, -2.0]
-        ]
-    );
+    assert_eq!(m.vertices(), &[[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.5, 0.25, -2.0]]);
     assert_eq!(m.triangles(), &[[0, 1, 2], [0, 2, 3], [0, 2, 4]]);
 }
 
@@ -108,26 +99,14 @@ fn wrong_counts_and_bad_layouts_are_format_errors() {
     let p = put(d, "too_few.ply", points_file(4, &rows));
     assert_format_err(read_ply_points(&p), &p, &["vertex", "expected 4, got 3"]);
     let p = put(d, "too_many.ply", points_file(2, &rows));
-    assert_format_err(
-        read_ply_points(&p),
-        &p,
-        &["follow the last element", "smaller than the data"],
-    );
+    assert_format_err(read_ply_points(&p), &p, &["follow the last element", "smaller than the data"]);
     // The vertex count claims more rows than there are, so face rows are read as vertices
     // and the faces run out.
-    let p = put(
-        d,
-        "mesh_count.ply",
-        HAND_WRITTEN.replace("element vertex 5", "element vertex 6"),
-    );
-    assert_format_err(
-        read_ply_mesh(&p),
-        &p,
-        &["element `edge`", "end of file", "larger than the data"],
-    );
+    let p = put(d, "mesh_count.ply", HAND_WRITTEN.replace("element vertex 5", "element vertex 6"));
+    assert_format_err(read_ply_mesh(&p), &p, &["element `edge`", "end of file", "larger than the data"]);
 
     // Binary cut in the middle of the vertex data.
-    let mesh = uv_sphere([0.0; 3], 1.0, 4, 5);
+    let mesh = uv_sphere([0.0; 3], 1.0, 4, 5).unwrap();
     let full = d.join("full.ply");
     write_ply_mesh(&full, &mesh, PlyFormat::BinaryLittleEndian).unwrap();
     let bytes = std::fs::read(&full).unwrap();
@@ -142,23 +121,14 @@ fn wrong_counts_and_bad_layouts_are_format_errors() {
     assert_format_err(read_ply_mesh(&p), &p, &["face 1", "at least 3"]);
     let p = put(d, "int_x.ply", points_file(3, &rows).replace("float x", "int x"));
     assert_format_err(read_ply_points(&p), &p, &["`x`", "float or double"]);
-    let p = put(
-        d,
-        "half_normals.ply",
-        points_file(1, &["0 0 0 1"]).replace("end_header", "property float nx\nend_header"),
-    );
+    let p =
+        put(d, "half_normals.ply", points_file(1, &["0 0 0 1"]).replace("end_header", "property float nx\nend_header"));
     assert_format_err(read_ply_points(&p), &p, &["nx, ny, nz"]);
     // ASCII `nan` does not even parse as a number; binary NaN parses and is rejected after.
     let p = put(d, "nan_ascii.ply", points_file(2, &["0 0 0", "0 nan 0"]));
     assert_format_err(read_ply_points(&p), &p, &["element `vertex`", "Line 9"]);
-    let mut nan = points_file(2, &[])
-        .replace("ascii", "binary_little_endian")
-        .into_bytes();
-    nan.extend(
-        [0.0f32, 0.0, 0.0, 0.0, f32::NAN, 0.0]
-            .iter()
-            .flat_map(|v| v.to_le_bytes()),
-    );
+    let mut nan = points_file(2, &[]).replace("ascii", "binary_little_endian").into_bytes();
+    nan.extend([0.0f32, 0.0, 0.0, 0.0, f32::NAN, 0.0].iter().flat_map(|v| v.to_le_bytes()));
     let p = put(d, "nan_binary.ply", nan);
     assert_format_err(read_ply_points(&p), &p, &["point 1", "non-finite"]);
     let p = put(d, "not_ply.ply", "hello\n");

@@ -47,11 +47,7 @@ fn write_ply(
     header.comments.push("written by deformnet".to_string());
     let mut vertex = ElementDef::new("vertex".to_string());
     vertex.count = points.len();
-    let fields: &[&str] = if normals.is_some() {
-        &["x", "y", "z", "nx", "ny", "nz"]
-    } else {
-        &["x", "y", "z"]
-    };
+    let fields: &[&str] = if normals.is_some() { &["x", "y", "z", "nx", "ny", "nz"] } else { &["x", "y", "z"] };
     for f in fields {
         vertex.properties.add(scalar(f, ScalarType::Float));
     }
@@ -60,8 +56,7 @@ fn write_ply(
     if let Some(t) = triangles {
         face.count = t.len();
         let list = PropertyType::List(ScalarType::UChar, ScalarType::Int);
-        face.properties
-            .add(PropertyDef::new("vertex_indices".to_string(), list));
+        face.properties.add(PropertyDef::new("vertex_indices".to_string(), list));
         header.elements.add(face.clone());
     }
 

@@ -13,11 +13,12 @@
 use burn::tensor::{Tensor, TensorData};
 use rayon::prelude::*;
 
-use super::input::{CloudPair, read_host, zero_padding};
+use super::input::{CloudPair, zero_padding};
 use super::nearest::{index_tensor, search_host};
 use super::{ChamferNorm, ChamferOptions, ChamferOutput, ChamferValue};
-use crate::ops::{BatchReduction, PointReduction};
 use crate::Result;
+use crate::ops::host::read_vec;
+use crate::ops::{BatchReduction, PointReduction};
 
 /// Whether [`chamfer`] can compute these options.
 pub(super) fn applies(options: &ChamferOptions) -> bool {
@@ -37,9 +38,10 @@ pub(super) fn chamfer(
     let x = zero_padding(x, &pair.x_len);
     let y = zero_padding(y, &pair.y_len);
     // f64 for the sums and gradients (f64 inputs keep their precision), f32 for the trees.
-    let xs = read_host::<f64, 3>(op, x.clone())?;
-    let ys = read_host::<f64, 3>(op, y.clone())?;
-    let (xf, yf): (Vec<f32>, Vec<f32>) = (xs.iter().map(|&v| v as f32).collect(), ys.iter().map(|&v| v as f32).collect());
+    let xs = read_vec::<f64, 3, _>(op, x.clone())?;
+    let ys = read_vec::<f64, 3, _>(op, y.clone())?;
+    let (xf, yf): (Vec<f32>, Vec<f32>) =
+        (xs.iter().map(|&v| v as f32).collect(), ys.iter().map(|&v| v as f32).collect());
     let (idx_xy, idx_yx) = search_host(op, &xf, &yf, pair, options.norm, !options.single_directional)?;
 
     let terms = Terms::compute(&xs, &ys, &idx_xy, idx_yx.as_deref(), pair, options);
@@ -157,7 +159,16 @@ fn one_direction(
             let (d, g) = match norm {
                 ChamferNorm::L2Squared => (diff * diff, 2.0 * diff),
                 // The subgradient 0 at 0, as torch's abs.
-                ChamferNorm::L1 => (diff.abs(), if diff > 0.0 { 1.0 } else if diff < 0.0 { -1.0 } else { 0.0 }),
+                ChamferNorm::L1 => (
+                    diff.abs(),
+                    if diff > 0.0 {
+                        1.0
+                    } else if diff < 0.0 {
+                        -1.0
+                    } else {
+                        0.0
+                    },
+                ),
             };
             sum += d;
             grad_q[i * 3 + a] += scale * g;

@@ -3,8 +3,8 @@
 
 use burn::tensor::{Int, Tensor, TensorData};
 
-use super::input::{CloudPair, check_finite_device, check_weights, zero_padding};
 use super::closed_form;
+use super::input::{CloudPair, check_finite_device, check_weights, zero_padding};
 use super::nearest::{gather_points, gathered_distance, is_host_cpu, search};
 use super::{ChamferOptions, ChamferOutput, ChamferValue};
 use crate::ops::{BatchReduction, PointReduction};
@@ -80,9 +80,7 @@ pub(super) fn chamfer_distance_with(
     let scale_x = point_scale(&pair.x_len, pair.n, weights, &x);
     let scale_y = point_scale(&pair.y_len, pair.m, weights, &x);
     let dist_x = scaled(gathered_distance(x.clone(), y.clone(), idx_xy.clone(), options.norm), &scale_x);
-    let dist_y = idx_yx
-        .clone()
-        .map(|idx| scaled(gathered_distance(y.clone(), x.clone(), idx, options.norm), &scale_y));
+    let dist_y = idx_yx.clone().map(|idx| scaled(gathered_distance(y.clone(), x.clone(), idx, options.norm), &scale_y));
     let normal_terms = normals.map(|(nx, ny)| {
         let term_x = scaled(normal_term(nx.clone(), ny.clone(), idx_xy.clone(), options.abs_cosine), &scale_x);
         let term_y = idx_yx.clone().map(|idx| scaled(normal_term(ny, nx, idx, options.abs_cosine), &scale_y));

@@ -6,6 +6,7 @@ use burn::tensor::{Int, Tensor};
 use super::ChamferNorm;
 use super::input::{CloudPair, padding_mask, zero_padding};
 use super::nearest::{gathered_distance, search};
+use crate::ops::host::read_vec;
 use crate::{Error, Result};
 
 /// Per-item precision, recall and F-score, each in `[0, 1]`.
@@ -51,26 +52,19 @@ pub fn fscore_padded(
     let y = zero_padding(y.inner(), &pair.y_len);
     let (idx_xy, idx_yx) = search(OP, &x, &y, &pair, ChamferNorm::L2Squared, true)?;
     let threshold_sq = f64::from(threshold) * f64::from(threshold);
-    let fraction_within = |query: &Tensor<3>, reference: &Tensor<3>, idx: Tensor<2, Int>, lengths: &[usize]| -> Result<Vec<f32>> {
-        let [b, p, _] = query.dims();
-        let d = gathered_distance(query.clone(), reference.clone(), idx, ChamferNorm::L2Squared)
-            .mask_fill(padding_mask(lengths, p, &query.device()), f32::INFINITY);
-        let counts = d.lower_elem(threshold_sq).int().sum_dim(1).reshape([b]);
-        let counts = counts
-            .try_into_data()
-            .map_err(|e| Error::shape(OP, format!("could not read the counts back from the device: {e:?}")))?
-            .convert::<i64>()
-            .try_into_vec::<i64>()
-            .map_err(|e| Error::shape(OP, format!("unexpected count data: {e:?}")))?;
-        Ok(counts.iter().zip(lengths).map(|(&c, &l)| c as f32 / l as f32).collect())
-    };
+    let fraction_within =
+        |query: &Tensor<3>, reference: &Tensor<3>, idx: Tensor<2, Int>, lengths: &[usize]| -> Result<Vec<f32>> {
+            let [b, p, _] = query.dims();
+            let d = gathered_distance(query.clone(), reference.clone(), idx, ChamferNorm::L2Squared)
+                .mask_fill(padding_mask(lengths, p, &query.device()), f32::INFINITY);
+            let counts = d.lower_elem(threshold_sq).int().sum_dim(1).reshape([b]);
+            let counts = read_vec::<i64, 1, _>(OP, counts)?;
+            Ok(counts.iter().zip(lengths).map(|(&c, &l)| c as f32 / l as f32).collect())
+        };
     let precision = fraction_within(&x, &y, idx_xy, &pair.x_len)?;
     let idx_yx = idx_yx.ok_or_else(|| Error::shape(OP, "internal: missing y -> x neighbours"))?;
     let recall = fraction_within(&y, &x, idx_yx, &pair.y_len)?;
-    let fscore = precision
-        .iter()
-        .zip(&recall)
-        .map(|(&p, &r)| if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 })
-        .collect();
+    let fscore =
+        precision.iter().zip(&recall).map(|(&p, &r)| if p + r > 0.0 { 2.0 * p * r / (p + r) } else { 0.0 }).collect();
     Ok(FScore { precision, recall, fscore })
 }

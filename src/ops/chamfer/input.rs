@@ -1,7 +1,8 @@
 //! Validation of a pair of padded point clouds, shared by every public fn of this module.
 
-use burn::tensor::{Bool, Device, Element, Tensor, TensorData};
+use burn::tensor::{Bool, Device, Tensor, TensorData};
 
+use crate::ops::host::read_vec;
 use crate::{Error, Result};
 
 /// Largest accepted coordinate magnitude: squared distances of up to 2e18 per axis stay
@@ -43,7 +44,10 @@ impl CloudPair {
             return Err(Error::shape(op, "empty batch (B = 0)"));
         }
         if n == 0 || m == 0 {
-            return Err(Error::shape(op, format!("empty point cloud: x has N = {n} points, y has M = {m}; both need at least 1")));
+            return Err(Error::shape(
+                op,
+                format!("empty point cloud: x has N = {n} points, y has M = {m}; both need at least 1"),
+            ));
         }
         if x.device() != y.device() {
             return Err(Error::shape(op, format!("x is on {:?} but y is on {:?}", x.device(), y.device())));
@@ -87,7 +91,9 @@ fn check_lengths(
     if let Some((i, &l)) = lengths.iter().enumerate().find(|&(_, &l)| l == 0 || l > p) {
         return Err(Error::shape(
             op,
-            format!("{name}[{i}] = {l} is out of range: each length must be in 1..={p} ({p_name}), an empty cloud has no nearest neighbour"),
+            format!(
+                "{name}[{i}] = {l} is out of range: each length must be in 1..={p} ({p_name}), an empty cloud has no nearest neighbour"
+            ),
         ));
     }
     Ok(lengths.to_vec())
@@ -122,15 +128,6 @@ pub(super) fn zero_padding(t: Tensor<3>, lengths: &[usize]) -> Tensor<3> {
     t.mask_fill(mask, 0.0)
 }
 
-/// Reads a float tensor to the host as `E` (f32 or f64, whatever its float dtype).
-pub(super) fn read_host<E: Element, const D: usize>(op: &'static str, t: Tensor<D>) -> Result<Vec<E>> {
-    t.inner()
-        .try_into_data_as::<E>()
-        .map_err(|e| Error::shape(op, format!("could not read the tensor back from the device: {e:?}")))?
-        .try_into_vec::<E>()
-        .map_err(|e| Error::shape(op, format!("unexpected tensor data: {e:?}")))
-}
-
 /// Every used coordinate of `data` (`[B, P, 3]`, row major) is finite and below [`MAX_COORD`].
 pub(super) fn check_finite_host(op: &'static str, name: &str, data: &[f32], p: usize, lengths: &[usize]) -> Result<()> {
     for (b, &l) in lengths.iter().enumerate() {
@@ -154,15 +151,10 @@ pub(super) fn check_finite_host(op: &'static str, name: &str, data: &[f32], p: u
 pub(super) fn check_finite_device(op: &'static str, name: &str, t: &Tensor<3>, lengths: &[usize]) -> Result<()> {
     // Read as an integer: bool storage differs between backends (wgpu keeps u32).
     let bad = t.clone().inner().abs().lower_equal_elem(MAX_COORD).bool_not().any().int();
-    let bad = bad
-        .try_into_data()
-        .map_err(|e| Error::shape(op, format!("could not read the tensor back from the device: {e:?}")))?
-        .convert::<i64>()
-        .try_into_vec::<i64>()
-        .map_err(|e| Error::shape(op, format!("unexpected tensor data: {e:?}")))?;
+    let bad = read_vec::<i64, 1, _>(op, bad)?;
     if bad.first().is_some_and(|&v| v != 0) {
         let p = t.dims()[1];
-        check_finite_host(op, name, &read_host::<f32, 3>(op, t.clone())?, p, lengths)?;
+        check_finite_host(op, name, &read_vec::<f32, 3, _>(op, t.clone())?, p, lengths)?;
         // The device saw a bad value the host copy did not: still refuse.
         return Err(Error::shape(op, format!("{name} has a non-finite coordinate")));
     }

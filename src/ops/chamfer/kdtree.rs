@@ -36,7 +36,7 @@ impl Padded<'_> {
 
 /// `[B * P_query]`: for each used query point, the index of the nearest used reference point
 /// of the same item under `norm`; 0 on padding (pytorch3d's convention).
-pub(super) fn nearest(query: Padded<'_>, reference: Padded<'_>, norm: ChamferNorm) -> Vec<i64> {
+pub(super) fn nearest_one(query: Padded<'_>, reference: Padded<'_>, norm: ChamferNorm) -> Vec<i64> {
     let mut out = vec![0i64; query.lengths.len() * query.p];
     out.par_chunks_mut(query.p).enumerate().for_each(|(b, row)| {
         let points = crate::geometry::vec3s_from_flat(reference.item(b));

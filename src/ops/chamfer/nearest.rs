@@ -4,10 +4,11 @@
 use burn::tensor::{Device, Int, Tensor, TensorData};
 
 use super::ChamferNorm;
-use super::input::{CloudPair, check_finite_device, check_finite_host, padding_mask, read_host, zero_padding};
+use super::input::{CloudPair, check_finite_device, check_finite_host, padding_mask, zero_padding};
 use super::kdtree::{self, Padded};
 use super::tiled::{self, TILE_BUDGET};
 use crate::Result;
+use crate::ops::host::read_vec;
 
 /// Result of [`nearest_neighbors`].
 #[derive(Debug, Clone)]
@@ -67,23 +68,23 @@ pub(super) fn search(
 ) -> Result<(Tensor<2, Int>, Option<Tensor<2, Int>>)> {
     let device = x.device();
     if is_host_cpu(&device) {
-        let xs = read_host::<f32, 3>(op, x.clone())?;
-        let ys = read_host::<f32, 3>(op, y.clone())?;
+        let xs = read_vec::<f32, 3, _>(op, x.clone())?;
+        let ys = read_vec::<f32, 3, _>(op, y.clone())?;
         let (xy, yx) = search_host(op, &xs, &ys, pair, norm, both)?;
         Ok((index_tensor(xy, pair.b, &device), yx.map(|v| index_tensor(v, pair.b, &device))))
     } else {
         let (xi, yi) = (x.clone().inner(), y.clone().inner());
         check_finite_device(op, "x", &xi, &pair.x_len)?;
         check_finite_device(op, "y", &yi, &pair.y_len)?;
-        let xy = tiled::nearest(xi.clone(), yi.clone(), pair, norm, TILE_BUDGET);
-        let yx = both.then(|| tiled::nearest(yi, xi, &pair.swapped(), norm, TILE_BUDGET));
+        let xy = tiled::nearest_one(xi.clone(), yi.clone(), pair, norm, TILE_BUDGET);
+        let yx = both.then(|| tiled::nearest_one(yi, xi, &pair.swapped(), norm, TILE_BUDGET));
         Ok((xy, yx))
     }
 }
 
 /// [`search`] on host copies `xs [B, N, 3]`, `ys [B, M, 3]` (row major, padding zeroed):
 /// checks the used coordinates are finite, then runs the KD-tree searches, both directions
-/// in parallel. Indices as in [`kdtree::nearest`].
+/// in parallel. Indices as in [`kdtree::nearest_one`].
 pub(super) fn search_host(
     op: &'static str,
     xs: &[f32],
@@ -97,10 +98,10 @@ pub(super) fn search_host(
     let xp = Padded { data: xs, p: pair.n, lengths: &pair.x_len };
     let yp = Padded { data: ys, p: pair.m, lengths: &pair.y_len };
     Ok(if both {
-        let (xy, yx) = rayon::join(|| kdtree::nearest(xp, yp, norm), || kdtree::nearest(yp, xp, norm));
+        let (xy, yx) = rayon::join(|| kdtree::nearest_one(xp, yp, norm), || kdtree::nearest_one(yp, xp, norm));
         (xy, Some(yx))
     } else {
-        (kdtree::nearest(xp, yp, norm), None)
+        (kdtree::nearest_one(xp, yp, norm), None)
     })
 }
 
@@ -124,7 +125,12 @@ pub(super) fn gather_points(t: Tensor<3>, idx: Tensor<2, Int>) -> Tensor<3> {
 
 /// `[B, P]`: distance of each point of `query` to `reference[idx]`, recomputed with tensor
 /// ops so it is differentiable in both clouds and equal on every backend.
-pub(super) fn gathered_distance(query: Tensor<3>, reference: Tensor<3>, idx: Tensor<2, Int>, norm: ChamferNorm) -> Tensor<2> {
+pub(super) fn gathered_distance(
+    query: Tensor<3>,
+    reference: Tensor<3>,
+    idx: Tensor<2, Int>,
+    norm: ChamferNorm,
+) -> Tensor<2> {
     let [b, p, _] = query.dims();
     let diff = query - gather_points(reference, idx);
     let per_axis = match norm {

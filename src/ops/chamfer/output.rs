@@ -22,9 +22,9 @@ impl ChamferValue {
     pub fn reduced(self) -> Result<Tensor<1>> {
         match self {
             ChamferValue::Reduced(t) => Ok(t),
-            ChamferValue::PerPoint { .. } => Err(Error::InvalidArgument(
-                "chamfer value is per point (point reduction none); use per_point()".into(),
-            )),
+            ChamferValue::PerPoint { .. } => {
+                Err(Error::InvalidArgument("chamfer value is per point (point reduction none); use per_point()".into()))
+            }
         }
     }
 

@@ -12,7 +12,13 @@ pub(super) const TILE_BUDGET: usize = 1 << 24;
 
 /// `[B, N]`: for each used point of `x`, the index of the nearest used point of `y` of the
 /// same item; 0 on padding. `x`, `y` carry no autodiff graph and have zeroed padding.
-pub(super) fn nearest(x: Tensor<3>, y: Tensor<3>, pair: &CloudPair, norm: ChamferNorm, budget: usize) -> Tensor<2, Int> {
+pub(super) fn nearest_one(
+    x: Tensor<3>,
+    y: Tensor<3>,
+    pair: &CloudPair,
+    norm: ChamferNorm,
+    budget: usize,
+) -> Tensor<2, Int> {
     let (b, n, m) = (pair.b, pair.n, pair.m);
     let device = x.device();
     // Distances do not change under a shift; centring on the used points of y keeps
@@ -68,9 +74,5 @@ pub(super) fn nearest(x: Tensor<3>, y: Tensor<3>, pair: &CloudPair, norm: Chamfe
         chunks.push(Tensor::cat(tiles, 1));
     }
     let idx = Tensor::cat(chunks, 0).reshape([b, n]);
-    if pair.x_padded() {
-        idx.mask_fill(padding_mask(&pair.x_len, n, &device), 0)
-    } else {
-        idx
-    }
+    if pair.x_padded() { idx.mask_fill(padding_mask(&pair.x_len, n, &device), 0) } else { idx }
 }

@@ -139,7 +139,7 @@ pub(crate) struct Prepared {
 impl Prepared {
     pub(crate) fn new(x: &[Vec3], y: &[Vec3], neighbours: usize) -> Self {
         let tree = ColumnTree::new(y);
-        let (graph, radius) = Graph::nearest(x, &tree, neighbours, REVERSE_NEIGHBOURS);
+        let (graph, radius) = Graph::k_nearest(x, &tree, neighbours, REVERSE_NEIGHBOURS);
         let nearest_sum = (0..x.len()).map(|i| graph.row(i).1.iter().copied().fold(f64::INFINITY, f64::min)).sum();
         Prepared { tree, graph, radius, nearest_sum, extent: scale(x, y) }
     }

@@ -5,7 +5,6 @@
 use std::path::Path;
 
 use burn::tensor::{Device, Int, Tensor, TensorData};
-use npyz::WriterBuilder;
 
 use super::assignment::check_permutation;
 use super::exact::emd_exact;
@@ -48,33 +47,19 @@ impl EmdCorrespondence {
 
     /// Writes the matching as a 1-D `.npy` of int64 (`<i8`), atomically.
     pub fn save(&self, path: impl AsRef<Path>) -> Result<()> {
-        let path = path.as_ref();
-        let mut bytes = Vec::new();
-        {
-            let mut w = npyz::WriteOptions::new()
-                .default_dtype()
-                .shape(&[self.matching.len() as u64])
-                .writer(&mut bytes)
-                .begin_nd()
-                .map_err(|e| Error::io(path, e))?;
-            w.extend(self.matching.iter().map(|&j| j as i64)).map_err(|e| Error::io(path, e))?;
-            w.finish().map_err(|e| Error::io(path, e))?;
-        }
-        crate::io::write_atomic_bytes(path, &bytes)
+        let indices: Vec<i64> = self.matching.iter().map(|&j| j as i64).collect();
+        crate::io::write_npy_i64(path, &[indices.len()], &indices)
     }
 
-    /// Reads a matching written by [`save`](Self::save) (any 1-D integer `.npy` holding a
+    /// Reads a matching written by [`save`](Self::save) (a 1-D int64 `.npy` holding a
     /// permutation).
     pub fn load(path: impl AsRef<Path>) -> Result<Self> {
         let path = path.as_ref();
-        let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-        let npy = npyz::NpyFile::new(&bytes[..]).map_err(|e| Error::format(path, format!("not a .npy file: {e}")))?;
-        if npy.shape().len() != 1 {
-            return Err(Error::format(path, format!("expected a 1-D matching, got shape {:?}", npy.shape())));
+        let npy = crate::io::read_npy_i64(path)?;
+        if npy.shape.len() != 1 {
+            return Err(Error::format(path, format!("expected a 1-D matching, got shape {:?}", npy.shape)));
         }
-        let values: Vec<i64> =
-            npy.into_vec().map_err(|e| Error::format(path, format!("expected integer indices: {e}")))?;
-        let matching = values.iter().map(|&j| usize::try_from(j).unwrap_or(usize::MAX)).collect();
+        let matching = npy.data.iter().map(|&j| usize::try_from(j).unwrap_or(usize::MAX)).collect();
         Self::from_matching(matching).map_err(|e| e.in_file(path))
     }
 

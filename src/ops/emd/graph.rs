@@ -35,14 +35,14 @@ impl Graph {
     /// that no column is left without an edge). Also returns, per row, a lower bound of the
     /// cost to every column outside its `k` nearest: the k-th distance (infinite when `k`
     /// covers all).
-    pub(crate) fn nearest(x: &[Vec3], ty: &ColumnTree, k: usize, k_reverse: usize) -> (Graph, Vec<f64>) {
+    pub(crate) fn k_nearest(x: &[Vec3], ty: &ColumnTree, k: usize, k_reverse: usize) -> (Graph, Vec<f64>) {
         let (n, m) = (x.len(), ty.pos.len());
         let k = k.clamp(1, m);
         let k_reverse = k_reverse.min(n);
         let forward: Vec<(Vec<u32>, f64)> = x
             .par_iter()
             .map_init(Vec::new, |near, p| {
-                ty.nearest(&p.map(|c| c as f64), k, near);
+                ty.nearest_n(&p.map(|c| c as f64), k, near);
                 let radius = if k < m { near[k - 1].0.sqrt() } else { f64::INFINITY };
                 (near.iter().map(|&(_, pos)| pos).collect(), radius)
             })
@@ -54,7 +54,7 @@ impl Graph {
                 .pos
                 .par_iter()
                 .map_init(Vec::new, |near, q| {
-                    tx.nearest(q, k_reverse, near);
+                    tx.nearest_n(q, k_reverse, near);
                     near.iter().map(|&(_, pos)| tx.order[pos as usize]).collect()
                 })
                 .collect();

@@ -8,6 +8,7 @@ use super::assignment::check_permutation;
 use super::exact::emd_exact;
 use crate::geometry::Vec3;
 use crate::ops::BatchReduction;
+use crate::ops::host::read_vec;
 use crate::{Error, Result};
 
 /// Squared distances at or below this count as zero: `sqrt` has no finite gradient at 0,
@@ -56,7 +57,7 @@ pub fn emd_loss(
             format!("matching has shape {m:?}, expected [{b}, {n}] (one index per predicted point)"),
         ));
     }
-    let indices: Vec<i64> = matching.clone().try_into_vec_as::<i64>().map_err(|e| read_error(OP, &pred, e))?;
+    let indices: Vec<i64> = read_vec(OP, matching.clone())?;
     for (k, row) in indices.chunks(n).enumerate() {
         let row: Vec<usize> = row.iter().map(|&j| usize::try_from(j).unwrap_or(usize::MAX)).collect();
         check_permutation(OP, &row, n).map_err(|e| in_item(e, k))?;
@@ -67,7 +68,7 @@ pub fn emd_loss(
     let near = squared.clone().lower_equal_elem(SQRT_GUARD);
     let dist = squared.clamp_min(SQRT_GUARD).sqrt().mask_fill(near, 0.0);
     let per_item = dist.mean_dim(1).reshape([b]);
-    let values: Vec<f64> = per_item.clone().try_into_vec_as::<f64>().map_err(|e| read_error(OP, &pred, e))?;
+    let values: Vec<f64> = read_vec(OP, per_item.clone())?;
     if let Some(k) = values.iter().position(|v| !v.is_finite()) {
         return Err(Error::shape(
             OP,
@@ -145,12 +146,8 @@ fn check_pair(op: &'static str, x: &Tensor<3>, y: &Tensor<3>) -> Result<[usize; 
 
 /// The tensor's values as points, `B * N` of them.
 fn points(op: &'static str, t: &Tensor<3>) -> Result<Vec<Vec3>> {
-    let flat = t.clone().try_into_vec_as::<f32>().map_err(|e| read_error(op, t, e))?;
+    let flat: Vec<f32> = read_vec(op, t.clone())?;
     Ok(crate::geometry::vec3s_from_flat(&flat))
-}
-
-fn read_error(op: &'static str, t: &Tensor<3>, e: impl std::fmt::Display) -> Error {
-    Error::Backend { backend: format!("{:?}", t.device()), message: format!("{op}: could not read tensor values: {e}") }
 }
 
 /// Names the batch item in an error about one item.

@@ -128,7 +128,7 @@ impl ColumnTree {
 impl ColumnTree {
     /// The `k` tree positions nearest to `p` (squared distance in f64, exactly as `cost`
     /// computes it), nearest first, into `out`.
-    pub(crate) fn nearest(&self, p: &[f64; 3], k: usize, out: &mut Vec<(f64, u32)>) {
+    pub(crate) fn nearest_n(&self, p: &[f64; 3], k: usize, out: &mut Vec<(f64, u32)>) {
         out.clear();
         if k == 0 {
             return;

@@ -17,11 +17,15 @@ fn closed_form_matches_the_general_path_with_gradients() {
     assert!(options.len() >= 24, "the closed form should cover the mean and sum reductions");
     for base in options {
         let o = case.options(base, &device, DType::F64);
-        let label = format!("{:?}/{:?} {:?} single={} weights={:?}", o.point_reduction, o.batch_reduction, o.norm, o.single_directional, o.weights);
+        let label = format!(
+            "{:?}/{:?} {:?} single={} weights={:?}",
+            o.point_reduction, o.batch_reduction, o.norm, o.single_directional, o.weights
+        );
         let run = |closed: bool| {
             let x = tensor3(&case.x.data, [case.b(), case.x.p, 3], &device, DType::F64).require_grad();
             let y = tensor3(&case.y.data, [case.b(), case.y.p, 3], &device, DType::F64).require_grad();
-            let out = chamfer_distance_with(x.clone(), y.clone(), &o, closed).unwrap_or_else(|e| panic!("{label}: {e}"));
+            let out =
+                chamfer_distance_with(x.clone(), y.clone(), &o, closed).unwrap_or_else(|e| panic!("{label}: {e}"));
             let value = out.distance.reduced().unwrap();
             // Unequal coefficients per item, so a gradient in the wrong item shows.
             let n = value.dims()[0];

@@ -40,7 +40,10 @@ fn empty_clouds_are_refused() {
     let empty = Tensor::<3>::zeros([2, 0, 3], &ndarray());
     expect_shape_error(cd(empty.clone(), cloud(1, 2, 4), ChamferOptions::new()), &["chamfer_distance", "N = 0"]);
     expect_shape_error(cd(cloud(1, 2, 4), empty.clone(), ChamferOptions::new()), &["M = 0"]);
-    expect_shape_error(nearest_neighbors(empty.clone(), cloud(1, 2, 4), None, None, ChamferNorm::L2Squared), &["nearest_neighbors", "N = 0"]);
+    expect_shape_error(
+        nearest_neighbors(empty.clone(), cloud(1, 2, 4), None, None, ChamferNorm::L2Squared),
+        &["nearest_neighbors", "N = 0"],
+    );
     expect_shape_error(fscore(cloud(1, 2, 4), empty, 0.1), &["fscore", "M = 0"]);
     let no_items = Tensor::<3>::zeros([0, 4, 3], &ndarray());
     expect_shape_error(cd(no_items.clone(), no_items, ChamferOptions::new()), &["B = 0"]);
@@ -81,7 +84,10 @@ fn bad_lengths_are_refused() {
     expect_shape_error(run(ChamferOptions::new().with_x_lengths(vec![5, 6])), &["x_lengths[1] = 6", "1..=5"]);
     expect_shape_error(run(ChamferOptions::new().with_y_lengths(vec![0, 4])), &["y_lengths[0] = 0", "1..=4"]);
     expect_shape_error(run(ChamferOptions::new().with_x_lengths(vec![5])), &["x_lengths has 1 entries", "B = 2"]);
-    expect_shape_error(nearest_neighbors(x.clone(), y.clone(), None, Some(&[4, 5]), ChamferNorm::L2Squared), &["y_lengths[1] = 5"]);
+    expect_shape_error(
+        nearest_neighbors(x.clone(), y.clone(), None, Some(&[4, 5]), ChamferNorm::L2Squared),
+        &["y_lengths[1] = 5"],
+    );
     expect_shape_error(fscore_padded(x.clone(), y.clone(), 0.1, Some(&[0, 1]), None), &["x_lengths[0] = 0"]);
 }
 
@@ -89,7 +95,10 @@ fn bad_lengths_are_refused() {
 fn bad_weights_and_option_combinations_are_refused() {
     let (x, y) = (cloud(1, 2, 5), cloud(2, 2, 4));
     let run = |o: ChamferOptions| cd(x.clone(), y.clone(), o);
-    expect_shape_error(run(ChamferOptions::new().with_weights(vec![1.0, 2.0, 3.0])), &["weights has 3 entries", "B = 2"]);
+    expect_shape_error(
+        run(ChamferOptions::new().with_weights(vec![1.0, 2.0, 3.0])),
+        &["weights has 3 entries", "B = 2"],
+    );
     expect_shape_error(run(ChamferOptions::new().with_weights(vec![1.0, -2.0])), &["weights[1] = -2", "non-negative"]);
     expect_shape_error(run(ChamferOptions::new().with_weights(vec![f32::NAN, 1.0])), &["weights[0] = NaN"]);
     let r = run(ChamferOptions::new().with_point_reduction(PointReduction::None));
@@ -100,7 +109,10 @@ fn bad_weights_and_option_combinations_are_refused() {
         .with_normals(cloud(3, 2, 5), cloud(4, 2, 4));
     assert!(matches!(run(o), Err(Error::InvalidArgument(ref m)) if m.contains("no max reduction")));
     for t in [0.0, -1.0, f32::NAN, f32::INFINITY] {
-        assert!(matches!(fscore(x.clone(), y.clone(), t), Err(Error::InvalidArgument(ref m)) if m.contains("threshold")), "threshold {t}");
+        assert!(
+            matches!(fscore(x.clone(), y.clone(), t), Err(Error::InvalidArgument(ref m)) if m.contains("threshold")),
+            "threshold {t}"
+        );
     }
 }
 

@@ -54,10 +54,8 @@ impl Inputs {
     fn loss(&self, tensors: Vec<Tensor<3>>, base: &ChamferOptions) -> Tensor<1> {
         let mut it = tensors.into_iter();
         let (x, y) = (it.next().unwrap(), it.next().unwrap());
-        let mut o = base
-            .clone()
-            .with_x_lengths(self.clouds[0].lengths.clone())
-            .with_y_lengths(self.clouds[1].lengths.clone());
+        let mut o =
+            base.clone().with_x_lengths(self.clouds[0].lengths.clone()).with_y_lengths(self.clouds[1].lengths.clone());
         if let (Some(nx), Some(ny)) = (it.next(), it.next()) {
             o = o.with_normals(nx, ny);
         }
@@ -66,7 +64,10 @@ impl Inputs {
 }
 
 fn check_gradients(case: &Case, base: ChamferOptions) {
-    let label = format!("{:?}/{:?} {:?} single={}", base.point_reduction, base.batch_reduction, base.norm, base.single_directional);
+    let label = format!(
+        "{:?}/{:?} {:?} single={}",
+        base.point_reduction, base.batch_reduction, base.norm, base.single_directional
+    );
     let inputs = Inputs::from_case(case);
     let ad = ndarray().autodiff();
     let leaves: Vec<Tensor<3>> = inputs.tensors(&ad).into_iter().map(|t| t.require_grad()).collect();
@@ -115,7 +116,10 @@ fn gradients_of_l1_and_single_direction_match_finite_differences() {
     let case = Case::padded(22, false);
     check_gradients(&case, ChamferOptions::new().with_norm(ChamferNorm::L1));
     check_gradients(&case, ChamferOptions::new().with_single_directional(true));
-    check_gradients(&case, options(PointReduction::Max, BatchReduction::None).with_norm(ChamferNorm::L1).with_single_directional(true));
+    check_gradients(
+        &case,
+        options(PointReduction::Max, BatchReduction::None).with_norm(ChamferNorm::L1).with_single_directional(true),
+    );
 }
 
 #[test]

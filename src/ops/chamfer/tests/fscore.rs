@@ -21,7 +21,8 @@ fn fscore_of_known_offsets() {
     let device = ndarray();
     let (x, y) = line_pair(0);
     let run = |t: f32| {
-        let f = fscore(tensor3(&x, [1, 10, 3], &device, DType::F32), tensor3(&y, [1, 10, 3], &device, DType::F32), t).unwrap();
+        let f = fscore(tensor3(&x, [1, 10, 3], &device, DType::F32), tensor3(&y, [1, 10, 3], &device, DType::F32), t)
+            .unwrap();
         [f.precision[0], f.recall[0], f.fscore[0]].map(f64::from)
     };
     assert_close("threshold 0.1", &run(0.1), &[0.6, 0.6, 0.6], 1e-6, 0.0);
@@ -33,7 +34,8 @@ fn fscore_of_known_offsets() {
 fn fscore_with_unmatched_ground_truth_and_padding() {
     let device = ndarray();
     let (x, y) = line_pair(5);
-    let f = fscore(tensor3(&x, [1, 10, 3], &device, DType::F32), tensor3(&y, [1, 15, 3], &device, DType::F32), 0.1).unwrap();
+    let f = fscore(tensor3(&x, [1, 10, 3], &device, DType::F32), tensor3(&y, [1, 15, 3], &device, DType::F32), 0.1)
+        .unwrap();
     // precision 6/10, recall 6/15, F = 2 * 0.6 * 0.4 / 1.0.
     assert_close("p, r, f", &[f.precision[0], f.recall[0], f.fscore[0]].map(f64::from), &[0.6, 0.4, 0.48], 1e-6, 0.0);
     // The 5 far points as padding of a 2-item batch (second item: y = x exactly).
@@ -50,7 +52,13 @@ fn fscore_with_unmatched_ground_truth_and_padding() {
         Some(&[15, 10]),
     )
     .unwrap();
-    assert_close("padded precision", &f.precision.iter().map(|&v| f64::from(v)).collect::<Vec<_>>(), &[0.6, 1.0], 1e-6, 0.0);
+    assert_close(
+        "padded precision",
+        &f.precision.iter().map(|&v| f64::from(v)).collect::<Vec<_>>(),
+        &[0.6, 1.0],
+        1e-6,
+        0.0,
+    );
     assert_close("padded recall", &f.recall.iter().map(|&v| f64::from(v)).collect::<Vec<_>>(), &[0.4, 1.0], 1e-6, 0.0);
 }
 
@@ -61,9 +69,10 @@ fn fscore_matches_naive_on_random_clouds() {
     let (x, y) = (random_cloud(41, b, n), random_cloud(42, b, m));
     let (hx, hy) = (HostCloud::full(x.clone(), b, n), HostCloud::full(y.clone(), b, m));
     let t = 0.12f32;
-    let f = fscore(tensor3(&x, [b, n, 3], &device, DType::F32), tensor3(&y, [b, m, 3], &device, DType::F32), t).unwrap();
+    let f =
+        fscore(tensor3(&x, [b, n, 3], &device, DType::F32), tensor3(&y, [b, m, 3], &device, DType::F32), t).unwrap();
     let within = |q: &HostCloud, r: &HostCloud| -> Vec<f64> {
-        let (_, d) = naive::nearest(q, r, ChamferNorm::L2Squared);
+        let (_, d) = naive::nearest_one(q, r, ChamferNorm::L2Squared);
         d.chunks(q.p).map(|row| row.iter().filter(|&&d| d.sqrt() < f64::from(t)).count() as f64 / q.p as f64).collect()
     };
     let (p, r) = (within(&hx, &hy), within(&hy, &hx));

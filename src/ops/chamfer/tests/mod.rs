@@ -68,6 +68,11 @@ pub(super) fn assert_close(what: &str, a: &[f64], b: &[f64], rel: f64, abs: f64)
         .map(|(i, (x, y))| (i, (x - y).abs() - (rel * y.abs() + abs)))
         .max_by(|p, q| p.1.total_cmp(&q.1));
     if let Some((i, excess)) = worst {
-        assert!(excess <= 0.0, "{what}: element {i}: {} vs reference {} (tolerance rel {rel:e} abs {abs:e})", a[i], b[i]);
+        assert!(
+            excess <= 0.0,
+            "{what}: element {i}: {} vs reference {} (tolerance rel {rel:e} abs {abs:e})",
+            a[i],
+            b[i]
+        );
     }
 }

@@ -34,7 +34,7 @@ pub(crate) fn distance(a: [f64; 3], b: [f64; 3], norm: ChamferNorm) -> f64 {
 
 /// For each used point of `q` (row major `[B, P]`, 0 on padding): index of and distance to
 /// the nearest used point of `r`.
-pub(crate) fn nearest(q: &HostCloud, r: &HostCloud, norm: ChamferNorm) -> (Vec<usize>, Vec<f64>) {
+pub(crate) fn nearest_one(q: &HostCloud, r: &HostCloud, norm: ChamferNorm) -> (Vec<usize>, Vec<f64>) {
     let b = q.lengths.len();
     let (mut idx, mut dist) = (vec![0; b * q.p], vec![0.0; b * q.p]);
     for item in 0..b {
@@ -75,12 +75,17 @@ fn cosine(a: [f64; 3], b: [f64; 3]) -> f64 {
 
 /// pytorch3d's `chamfer_distance`, option by option, in plain loops. Normals (host, same
 /// layout as the clouds) come in separately; the options' own normals are ignored.
-pub(crate) fn chamfer(x: &HostCloud, y: &HostCloud, normals: Option<(&HostCloud, &HostCloud)>, o: &ChamferOptions) -> NaiveOutput {
+pub(crate) fn chamfer(
+    x: &HostCloud,
+    y: &HostCloud,
+    normals: Option<(&HostCloud, &HostCloud)>,
+    o: &ChamferOptions,
+) -> NaiveOutput {
     let b = x.lengths.len();
     let weight = |item: usize| o.weights.as_ref().map_or(1.0, |w| f64::from(w[item]));
     // Per-point values of one direction, weighted, 0 on padding.
     let direction = |q: &HostCloud, r: &HostCloud, nq: Option<&HostCloud>, nr: Option<&HostCloud>| {
-        let (idx, dist) = nearest(q, r, o.norm);
+        let (idx, dist) = nearest_one(q, r, o.norm);
         let mut d = vec![0.0; b * q.p];
         let mut n = vec![0.0; b * q.p];
         for item in 0..b {
@@ -143,10 +148,5 @@ pub(crate) fn chamfer(x: &HostCloud, y: &HostCloud, normals: Option<(&HostCloud,
         Some((i, d, n)) => (Some(i), Some(d), Some(n)),
         None => (None, None, None),
     };
-    NaiveOutput {
-        distance: reduce(dx, dy),
-        normals: normals.map(|_| reduce(nxv, nyv)),
-        idx_xy,
-        idx_yx,
-    }
+    NaiveOutput { distance: reduce(dx, dy), normals: normals.map(|_| reduce(nxv, nyv)), idx_xy, idx_yx }
 }

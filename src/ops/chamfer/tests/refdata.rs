@@ -5,8 +5,8 @@ use burn::tensor::{DType, Device};
 
 use super::naive::{HostCloud, distance};
 use super::{assert_close, ndarray, read_npy, tensor3, to_f64, to_i64};
-use crate::ops::chamfer::{ChamferNorm, ChamferOptions, chamfer_distance};
 use crate::ops::BatchReduction;
+use crate::ops::chamfer::{ChamferNorm, ChamferOptions, chamfer_distance};
 
 /// A query point whose neighbour differs from the reference's: `(item, query, ours, reference)`.
 type Tie = (usize, usize, usize, usize);
@@ -19,7 +19,10 @@ fn check_indices(what: &str, got: &[i64], want: &[i64], q: &HostCloud, r: &HostC
             let (item, i, g, w) = (k / q.p, k % q.p, g as usize, w as usize);
             let dg = distance(q.point(item, i), r.point(item, g), ChamferNorm::L2Squared);
             let dw = distance(q.point(item, i), r.point(item, w), ChamferNorm::L2Squared);
-            assert!((dg - dw).abs() <= 1e-6 * dw.max(1e-12), "{what}[{item}, {i}]: {g} (d = {dg}) vs reference {w} (d = {dw})");
+            assert!(
+                (dg - dw).abs() <= 1e-6 * dw.max(1e-12),
+                "{what}[{item}, {i}]: {g} (d = {dg}) vs reference {w} (d = {dw})"
+            );
             ties.push((item, i, g, w));
         }
     }
@@ -63,7 +66,8 @@ fn closed_form_gradient(q: &HostCloud, r: &HostCloud, idx_qr: &[i64], idx_rq: &[
 /// [`check_gradient`].
 fn differing_points(a: &[f64], b: &[f64]) -> Vec<usize> {
     let scale = b.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    let mut points: Vec<usize> = (0..a.len()).filter(|&k| (a[k] - b[k]).abs() > 1e-4 * b[k].abs() + 1e-5 * scale).map(|k| k / 3).collect();
+    let mut points: Vec<usize> =
+        (0..a.len()).filter(|&k| (a[k] - b[k]).abs() > 1e-4 * b[k].abs() + 1e-5 * scale).map(|k| k / 3).collect();
     points.dedup();
     points
 }
@@ -96,7 +100,11 @@ fn check_gradients(tag: &str, name: &str, got: &[f64], closed_form: &[f64], skip
     let file: Vec<f64> = file.into_iter().map(f64::from).collect();
     let inconsistent = differing_points(&file, closed_form);
     let points = got.len() / 3;
-    assert!(inconsistent.len() * 1000 <= points, "{tag} grad_{name}: reference file off its own indices at {} points", inconsistent.len());
+    assert!(
+        inconsistent.len() * 1000 <= points,
+        "{tag} grad_{name}: reference file off its own indices at {} points",
+        inconsistent.len()
+    );
     eprintln!("{tag} grad_{name}: the reference file disagrees with its own indices at points {inconsistent:?}");
     check_gradient(&format!("{tag} d CD / d {name} vs closed form"), got, closed_form, skip);
     let skip_file: Vec<usize> = skip.iter().chain(&inconsistent).copied().collect();
@@ -117,7 +125,9 @@ fn check_case(tag: &str, device: &Device) {
     let ad = device.clone().autodiff();
     let xt = tensor3(&x, [b, p, 3], &ad, DType::F32).require_grad();
     let yt = tensor3(&y, [b, p, 3], &ad, DType::F32).require_grad();
-    let out = chamfer_distance(xt.clone(), yt.clone(), &ChamferOptions::new().with_batch_reduction(BatchReduction::None)).unwrap();
+    let out =
+        chamfer_distance(xt.clone(), yt.clone(), &ChamferOptions::new().with_batch_reduction(BatchReduction::None))
+            .unwrap();
     let per_item = out.distance.reduced().unwrap();
     assert_close(&format!("{tag} per-item CD"), &to_f64(per_item.clone()), &cd_ref, 1e-5, 0.0);
     let ties_xy = check_indices(&format!("{tag} idx_xy"), &to_i64(out.idx_xy), &idx_xy_ref, &hx, &hy);

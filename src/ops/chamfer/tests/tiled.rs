@@ -30,12 +30,12 @@ fn tiled_search_matches_naive_for_any_budget() {
     let xt = zero_padding(xt, &xl);
     let yt = zero_padding(yt, &yl);
     for norm in [ChamferNorm::L2Squared, ChamferNorm::L1] {
-        let (want, _) = naive::nearest(&hx, &hy, norm);
+        let (want, _) = naive::nearest_one(&hx, &hy, norm);
         let want: Vec<i64> = want.into_iter().map(|i| i as i64).collect();
         // From one row of one item per tile, through several items with ragged row tiles,
         // to everything at once.
         for budget in [1, 7, 13, 40, 1 << 20] {
-            let got = to_i64(tiled::nearest(xt.clone(), yt.clone(), &pair, norm, budget));
+            let got = to_i64(tiled::nearest_one(xt.clone(), yt.clone(), &pair, norm, budget));
             assert_eq!(got, want, "{norm:?}, budget {budget}");
         }
     }

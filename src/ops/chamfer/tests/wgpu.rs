@@ -6,7 +6,9 @@ use burn::tensor::{DType, Device};
 use super::options_matrix::Case;
 use super::{assert_close, ndarray, tensor3, to_f64, to_i64};
 use crate::backend::test_wgpu_device;
-use crate::ops::chamfer::{ChamferNorm, ChamferOptions, ChamferValue, chamfer_distance, fscore_padded, nearest_neighbors};
+use crate::ops::chamfer::{
+    ChamferNorm, ChamferOptions, ChamferValue, chamfer_distance, fscore_padded, nearest_neighbors,
+};
 use crate::ops::{BatchReduction, PointReduction};
 
 fn values(v: ChamferValue) -> Vec<f64> {
@@ -62,8 +64,17 @@ fn wgpu_matches_ndarray() {
     let configs = [
         (&plain, ChamferOptions::new()),
         (&plain, ChamferOptions::new().with_norm(ChamferNorm::L1).with_weights(vec![1.0, 0.5, 2.0])),
-        (&plain, ChamferOptions::new().with_point_reduction(PointReduction::Max).with_batch_reduction(BatchReduction::None)),
-        (&plain, ChamferOptions::new().with_point_reduction(PointReduction::None).with_batch_reduction(BatchReduction::None).with_single_directional(true)),
+        (
+            &plain,
+            ChamferOptions::new().with_point_reduction(PointReduction::Max).with_batch_reduction(BatchReduction::None),
+        ),
+        (
+            &plain,
+            ChamferOptions::new()
+                .with_point_reduction(PointReduction::None)
+                .with_batch_reduction(BatchReduction::None)
+                .with_single_directional(true),
+        ),
         (&with_normals, ChamferOptions::new().with_point_reduction(PointReduction::Sum)),
     ];
     for (case, o) in configs {
@@ -81,7 +92,9 @@ fn wgpu_matches_ndarray() {
     let on = |d: &Device| {
         let x = tensor3(&c.x.data, [b, c.x.p, 3], d, DType::F32);
         let y = tensor3(&c.y.data, [b, c.y.p, 3], d, DType::F32);
-        let nn = nearest_neighbors(x.clone(), y.clone(), Some(&c.x.lengths), Some(&c.y.lengths), ChamferNorm::L2Squared).unwrap();
+        let nn =
+            nearest_neighbors(x.clone(), y.clone(), Some(&c.x.lengths), Some(&c.y.lengths), ChamferNorm::L2Squared)
+                .unwrap();
         let f = fscore_padded(x, y, 0.3, Some(&c.x.lengths), Some(&c.y.lengths)).unwrap();
         (to_i64(nn.idx), to_f64(nn.dist), f)
     };
