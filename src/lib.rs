@@ -5,6 +5,7 @@
 //! - [`geometry`]: point clouds, triangle meshes, sampling, voxelization, normalization.
 //! - [`io`]: OBJ, PLY, binvox, images, `.npy`.
 //! - [`ops`]: differentiable FFD, Chamfer and EMD on burn tensors.
+//! - [`model`]: network blocks (voxel encoder, U-Net decoder, FFD head), the loss, PyTorch weights.
 //! - [`render`] and [`data`]: the software renderer, dataset layouts and the synthetic generator.
 //! - [`backend`]: picking a burn [`Device`](burn::tensor::Device) at run time.
 
@@ -14,6 +15,7 @@ pub mod error;
 pub mod geometry;
 pub mod io;
 pub mod ops;
+pub mod model;
 pub mod progress;
 pub mod render;
 

@@ -1,0 +1,27 @@
+//! Network building blocks for DeformNet and the reference network.
+//!
+//! The 3D parts ([`VoxelEncoder`], [`fuse_tiled`], [`UNetDecoder`], [`FfdHead`]) and the loss
+//! ([`chamfer_deformation_loss`]) are shared by every model; [`ConvImageEncoder`] and
+//! [`ReferenceNet`] exist to reproduce the independent PyTorch reference network of
+//! `tests/refdata/README.md` (weights, outputs, gradients), which pins down the layouts and
+//! conventions the real model relies on. [`TorchStateDict`] loads PyTorch weights exported
+//! as `.npz`.
+
+mod conv_image_encoder;
+mod deformation_loss;
+mod ffd_head;
+mod fusion;
+mod param_path;
+mod reference_net;
+mod torch_state;
+mod unet_decoder;
+mod voxel_encoder;
+
+pub use conv_image_encoder::{ConvImageEncoder, ConvImageEncoderConfig};
+pub use deformation_loss::{Deformation, chamfer_deformation_loss};
+pub use ffd_head::{FfdHead, FfdHeadConfig};
+pub use fusion::fuse_tiled;
+pub use reference_net::{ReferenceNet, ReferenceNetConfig};
+pub use torch_state::TorchStateDict;
+pub use unet_decoder::{UNetDecoder, UNetDecoderConfig};
+pub use voxel_encoder::{VoxelEncoder, VoxelEncoderConfig, VoxelFeatures};
