@@ -48,6 +48,31 @@ fn main() -> deformnet::Result<()> {
     timing::time_case("netsmall B4 forward, no autodiff", 2, 20, 10.0, || {
         let _ = plain.forward(image_plain.clone(), voxels_plain.clone()).into_data();
     });
+    // Where the forward's time goes.
+    timing::time_case("  image encoder (2D convs + fc)", 2, 20, 5.0, || {
+        let _ = plain.img.forward(image_plain.clone()).into_data();
+    });
+    timing::time_case("  voxel encoder (3D convs)", 2, 20, 5.0, || {
+        let _ = plain.vox.forward(voxels_plain.clone()).last.into_data();
+    });
+    let z = plain.img.forward(image_plain.clone());
+    let features = plain.vox.forward(voxels_plain.clone());
+    let fused = deformnet::model::fuse_tiled(features.last.clone(), z);
+    timing::time_case("  U-Net decoder + FFD head", 2, 20, 5.0, || {
+        let _ = plain.head.forward(plain.decoder.forward(fused.clone(), &features.skips)).into_data();
+    });
+    let inner = device.clone().inner();
+    let random = |shape: [usize; 5]| Tensor::<5>::random(shape, Distribution::Uniform(-1.0, 1.0), &inner);
+    let (d2, cat1, d1) = (random([4, 8, 16, 16, 16]), random([4, 8, 32, 32, 32]), random([4, 4, 32, 32, 32]));
+    timing::time_case("    up1 ConvTranspose3d 8->4, 16^3 -> 32^3", 2, 20, 5.0, || {
+        let _ = plain.decoder.ups[2].forward(d2.clone()).into_data();
+    });
+    timing::time_case("    dec1 Conv3d 8->4 at 32^3", 2, 20, 5.0, || {
+        let _ = plain.decoder.convs[2].forward(cat1.clone()).into_data();
+    });
+    timing::time_case("    head Conv3d 4->3 k8 s8, 32^3 -> 4^3", 2, 20, 5.0, || {
+        let _ = plain.head.forward(d1.clone()).into_data();
+    });
     let loss = || chamfer_deformation_loss(net.forward(image.clone(), voxels.clone()), &basis, target.clone());
     timing::time_case("netsmall B4 forward + loss + backward", 2, 20, 15.0, || {
         let _ = loss().expect("loss").loss.backward();
