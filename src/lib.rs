@@ -10,6 +10,8 @@
 //!   ([`ops::host`]).
 //! - [`data`]: ShapeNet / 3D-R2N2 layouts, the procedural generator ([`data::synth`]), the
 //!   preprocessing cache and training batches (on `io`, `render` and `geometry`).
+//! - [`model`]: the networks' burn modules (voxel encoder, U-Net decoder, FFD head, fusion), the
+//!   deformation loss, PyTorch `.npz` weights and the reference network (on `ops`).
 //! - [`train`]: what training loops share: checkpoints that resume exactly, the run folder's
 //!   configuration record and metrics log.
 //!
@@ -22,6 +24,7 @@ pub mod data;
 pub mod error;
 pub mod geometry;
 pub mod io;
+pub mod model;
 pub mod ops;
 pub mod progress;
 pub mod render;
