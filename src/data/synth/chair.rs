@@ -153,8 +153,7 @@ pub fn build(d: &mut Dice) -> Result<SynthShape> {
                 let sw = d.range(0.015, 0.04);
                 let span = bw - 2.0 * pw;
                 let (offsets, centre) = symmetric_offsets(n, span / (n + 1) as f32);
-                let slat =
-                    |z: f32| cuboid([xb, h + 0.5 * (bh - rh), z], [0.4 * bt, 0.5 * (bh - rh) + 0.005, 0.5 * sw]);
+                let slat = |z: f32| cuboid([xb, h + 0.5 * (bh - rh), z], [0.4 * bt, 0.5 * (bh - rh) + 0.005, 0.5 * sw]);
                 for &z in &offsets {
                     back_pairs.push(slat(z)?);
                 }
