@@ -7,6 +7,8 @@ pub trait Progress: Sync {
     fn start(&self, _label: &str, _total: u64) {}
     /// `n` more units are done.
     fn advance(&self, _n: u64) {}
+    /// A short status line for the current work (loss, recall, ...).
+    fn status(&self, _message: &str) {}
     /// A non-fatal problem worth telling the user (a skipped file, a resize).
     fn warn(&self, _message: &str) {}
     /// The work is finished.

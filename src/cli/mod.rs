@@ -7,6 +7,7 @@ mod geometry;
 mod info;
 mod prepare;
 mod progress;
+mod retrieval;
 mod synth;
 mod tensors;
 
@@ -80,6 +81,14 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Precompute surface samples, voxels and FFD bases of every shape into a cache folder.
     Prepare(prepare::PrepareArgs),
+    /// Train the retrieval embedding (Inception trunk, lifted structured loss) on rendered views.
+    TrainRetrieval(retrieval::TrainRetrievalArgs),
+    /// Embed the views of a split's shapes and write the retrieval index beside the checkpoint.
+    Index(retrieval::IndexArgs),
+    /// The top-k shapes for an image, as JSON.
+    Retrieve(retrieval::RetrieveArgs),
+    /// The retrieval figures: category accuracy (plain and other-look views), Chamfer of retrieved vs random templates, recall, speed.
+    EvalRetrieval(retrieval::EvalRetrievalArgs),
 }
 
 pub fn main() -> ExitCode {
@@ -93,6 +102,10 @@ pub fn main() -> ExitCode {
         Command::Demo(a) => demo::run(&cli.global, a),
         Command::Synth(a) => synth::run(&cli.global, a),
         Command::Prepare(a) => prepare::run(&cli.global, a),
+        Command::TrainRetrieval(a) => retrieval::train(&cli.global, a),
+        Command::Index(a) => retrieval::index(&cli.global, a),
+        Command::Retrieve(a) => retrieval::retrieve(&cli.global, a),
+        Command::EvalRetrieval(a) => retrieval::eval(&cli.global, a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

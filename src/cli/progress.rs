@@ -19,17 +19,25 @@ impl Progress for Bar {
     fn start(&self, label: &str, total: u64) {
         let bar = ProgressBar::new(total);
         bar.set_style(
-            ProgressStyle::with_template("{msg:>12} [{bar:40}] {pos}/{len} {elapsed_precise} eta {eta}")
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
+            ProgressStyle::with_template(
+                "{prefix:>12} [{bar:40}] {pos}/{len} {per_sec} {elapsed_precise} eta {eta} {msg}",
+            )
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
         );
-        bar.set_message(label.to_string());
+        bar.set_prefix(label.to_string());
         *self.bar.lock().unwrap_or_else(|e| e.into_inner()) = Some(bar);
     }
 
     fn advance(&self, n: u64) {
         if let Some(b) = &*self.bar.lock().unwrap_or_else(|e| e.into_inner()) {
             b.inc(n);
+        }
+    }
+
+    fn status(&self, message: &str) {
+        if let Some(b) = &*self.bar.lock().unwrap_or_else(|e| e.into_inner()) {
+            b.set_message(message.to_string());
         }
     }
 

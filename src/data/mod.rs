@@ -21,6 +21,7 @@ pub mod synth_dataset;
 
 pub use category::Category;
 pub use index::{IndexOptions, ShapeIndex, ShapeRecord};
+pub(crate) use key::derive_seed;
 pub use key::ShapeKey;
 pub use layout::ShapeNetVersion;
 pub use rendering::RenderingSet;

@@ -72,7 +72,8 @@ pub fn load_image_rgb(path: impl AsRef<Path>, options: &ImageOptions) -> Result<
     })
 }
 
-fn composite(rgba: &RgbaImage, bg: [u8; 3]) -> RgbImage {
+/// `rgba` over a plain `bg` colour, exactly as [`load_image_rgb`] does.
+pub fn composite(rgba: &RgbaImage, bg: [u8; 3]) -> RgbImage {
     let (w, h) = rgba.dimensions();
     let mut out = RgbImage::new(w, h);
     for (o, p) in out.pixels_mut().zip(rgba.pixels()) {

@@ -14,7 +14,7 @@ mod table;
 #[cfg(test)]
 mod test_util;
 
-pub use self::image::{ImageOptions, image_to_chw, load_image_rgb, load_image_rgba};
+pub use self::image::{ImageOptions, composite, image_to_chw, load_image_rgb, load_image_rgba};
 pub use atomic::{write_atomic, write_atomic_bytes};
 pub use binvox::{decode_binvox, encode_binvox, read_binvox, write_binvox};
 pub use npy::{NpyArray, read_npy_f32, read_npy_f64, read_npy_i64, write_npy_f32};

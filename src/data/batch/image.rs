@@ -1,8 +1,9 @@
 use std::path::Path;
 
+use image::RgbaImage;
 use image::imageops::FilterType;
 
-use crate::io::{self, ImageOptions};
+use crate::io;
 use crate::render::R2N2_IMAGE_SIZE;
 use crate::{Error, Result};
 
@@ -44,16 +45,14 @@ impl ImageConfig {
     }
 }
 
-/// Loads one rendering as a `[3, size, size]` CHW buffer: composited over the background,
-/// resized when needed, normalized. The second value is a warning when the file is not
-/// 137 x 137 (it is resized anyway).
+/// Loads one rendering as a `[3, size, size]` CHW buffer with [`preprocess_rgba`]. The second
+/// value is a warning when the file is not 137 x 137 (it is resized anyway).
 ///
 /// # Shapes
 /// - returns `3 * size * size` values, index `(c * size + y) * size + x`
 pub fn load_view_image(path: &Path, config: &ImageConfig) -> Result<(Vec<f32>, Option<String>)> {
-    let options = ImageOptions { background: config.background, size: None, filter: FilterType::Triangle };
-    let mut rgb = io::load_image_rgb(path, &options)?;
-    let (w, h) = rgb.dimensions();
+    let rgba = io::load_image_rgba(path)?;
+    let (w, h) = rgba.dimensions();
     let warning = ((w, h) != (R2N2_IMAGE_SIZE, R2N2_IMAGE_SIZE)).then(|| {
         format!(
             "{} is {w} x {h}, not {R2N2_IMAGE_SIZE} x {R2N2_IMAGE_SIZE}; resized to {} x {}",
@@ -62,8 +61,19 @@ pub fn load_view_image(path: &Path, config: &ImageConfig) -> Result<(Vec<f32>, O
             config.size
         )
     });
-    if (w, h) != (config.size, config.size) {
+    Ok((preprocess_rgba(&rgba, config), warning))
+}
+
+/// The one image preprocessing of the networks, at training and at query time: composited
+/// over `config.background` (before resizing, so hidden colours never bleed), resized to
+/// `config.size` square (bilinear), normalized.
+///
+/// # Shapes
+/// - returns `3 * size * size` values, index `(c * size + y) * size + x`
+pub fn preprocess_rgba(image: &RgbaImage, config: &ImageConfig) -> Vec<f32> {
+    let mut rgb = io::composite(image, config.background);
+    if rgb.dimensions() != (config.size, config.size) {
         rgb = image::imageops::resize(&rgb, config.size, config.size, FilterType::Triangle);
     }
-    Ok((io::image_to_chw(&rgb, config.mean, config.std), warning))
+    io::image_to_chw(&rgb, config.mean, config.std)
 }

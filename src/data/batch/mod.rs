@@ -9,6 +9,6 @@ mod template;
 
 pub use batcher::{Batcher, ShapeViewBatch, ShapeViewBatcher};
 pub use dataset::{DatasetConfig, ShapeViewDataset, ShapeViewItem};
-pub use image::{ImageConfig, load_view_image};
+pub use image::{ImageConfig, load_view_image, preprocess_rgba};
 pub use loader::{EpochBatches, LoaderConfig, ShapeViewLoader};
 pub use template::{PairsTable, RandomSameCategory, TemplatePool, TemplateSampler};

@@ -1,0 +1,361 @@
+//! `deformnet train-retrieval`, `index` and `retrieve`: the retrieval embedding, the shape
+//! index and queries.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::ValueEnum;
+use deformnet::data::{IndexOptions, ShapeIndex, ShapeRecord, Split, Subset, summarize_skipped};
+use deformnet::model::embedding::EmbeddingNetConfig;
+use deformnet::progress::Progress;
+use deformnet::render::R2N2_IMAGE_SIZE;
+use deformnet::retrieval::augment::AugmentConfig;
+use deformnet::retrieval::{Embedder, MetricLoss, RetrievalIndex, ViewSelection, ViewSet};
+use deformnet::train::retrieval::{
+    RetrievalTrainConfig, Session, Start, TRAIN_STATE_FILE, read_state, train_retrieval,
+};
+use deformnet::{Error, Result};
+
+use super::GlobalArgs;
+use super::prepare::DatasetArgs;
+use super::progress::Bar;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossArg {
+    /// Smoothed lifted structured loss (Song et al. 2016).
+    Lifted,
+    /// Batch-hard triplet loss.
+    Triplet,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct TrainRetrievalArgs {
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    /// Split file (`<subset> <category> <id>` lines); default 3D-R2N2's first 80% of each category for training.
+    #[arg(long)]
+    pub split_file: Option<PathBuf>,
+    /// Network: `small`, `paper` or a JSON file of an EmbeddingNetConfig.
+    #[arg(long, default_value = "small")]
+    pub config: String,
+    /// Total steps of the run.
+    #[arg(long, default_value_t = 3000)]
+    pub steps: usize,
+    /// New run folder.
+    #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder up to --steps.
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    #[arg(long, value_enum, default_value_t = LossArg::Lifted)]
+    pub loss: LossArg,
+    #[arg(long, default_value_t = 1.0)]
+    pub margin: f64,
+    /// Shapes per batch (P).
+    #[arg(long, default_value_t = 16)]
+    pub batch_shapes: usize,
+    /// Views per shape in a batch (K).
+    #[arg(long, default_value_t = 4)]
+    pub views_per_shape: usize,
+    /// Adam learning rate at step 0 (cosine decay to 0).
+    #[arg(long, default_value_t = 1e-3)]
+    pub lr: f64,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Recall@1 of held-out (test split) views every N steps.
+    #[arg(long, default_value_t = 250)]
+    pub eval_every: usize,
+    #[arg(long, default_value_t = 500)]
+    pub checkpoint_every: usize,
+    /// Test shapes used for the periodic recall (spread over the categories).
+    #[arg(long, default_value_t = 100)]
+    pub heldout_shapes: usize,
+    /// Stop (with a checkpoint, resumable) after this many minutes.
+    #[arg(long)]
+    pub max_minutes: Option<f64>,
+    /// Train on the renderings as they are (no colour, background, crop or blur changes).
+    #[arg(long)]
+    pub no_augment: bool,
+}
+
+fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
+    match spec {
+        "small" => Ok(EmbeddingNetConfig::small()),
+        "paper" => Ok(EmbeddingNetConfig::paper()),
+        file => {
+            let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+            let c: EmbeddingNetConfig = serde_json::from_str(&text)
+                .map_err(|e| Error::format(file, format!("not an embedding network config: {e}")))?;
+            c.validate().map_err(|e| e.in_file(file))?;
+            Ok(c)
+        }
+    }
+}
+
+/// The dataset's shapes with renderings and the split.
+fn scan(dataset: &DatasetArgs, split_file: Option<&Path>, bar: &Bar) -> Result<(ShapeIndex, Split)> {
+    let options = IndexOptions {
+        categories: dataset.categories(),
+        require_mesh: false,
+        require_renderings: true,
+        ..IndexOptions::default()
+    };
+    let index = ShapeIndex::scan(&dataset.roots(), &options, bar)?;
+    if index.is_empty() {
+        return Err(Error::InvalidArgument("no shapes with renderings found".into()));
+    }
+    let split = match split_file {
+        Some(f) => Split::read(f)?,
+        None => Split::r2n2(&index, deformnet::data::R2N2_TRAIN_FRACTION)?,
+    };
+    Ok((index, split))
+}
+
+fn load_views(records: &[&ShapeRecord], side: Option<u32>, bar: &Bar) -> ViewSet {
+    let (views, skipped) = ViewSet::load(records, ViewSelection { side, ..ViewSelection::all() }, bar);
+    for line in summarize_skipped(&skipped, 10) {
+        eprintln!("skipped {line}");
+    }
+    views
+}
+
+/// Every `n`-th record so that about `count` remain, spread over the (sorted) categories.
+fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
+    let stride = records.len().div_ceil(count.max(1)).max(1);
+    records.into_iter().step_by(stride).collect()
+}
+
+pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
+    let (run, start) = match (&a.resume, &a.out) {
+        (Some(r), _) => (r.clone(), Start::Resume),
+        (None, Some(o)) => (o.clone(), Start::Fresh),
+        (None, None) => {
+            return Err(Error::InvalidArgument("give a run folder to write or to resume".into()));
+        }
+    };
+    let mut config = match start {
+        Start::Resume => read_state(&run.join(TRAIN_STATE_FILE))?.config,
+        Start::Fresh => {
+            let mut c = RetrievalTrainConfig::new(net_config(&a.config)?, a.steps);
+            c.loss = match a.loss {
+                LossArg::Lifted => MetricLoss::LiftedStructured { margin: a.margin },
+                LossArg::Triplet => MetricLoss::Triplet { margin: a.margin },
+            };
+            c.shapes_per_batch = a.batch_shapes;
+            c.views_per_shape = a.views_per_shape;
+            c.learning_rate = a.lr;
+            c.seed = a.seed;
+            c.eval_every = a.eval_every;
+            c.checkpoint_every = a.checkpoint_every;
+            if a.no_augment {
+                c.augment = AugmentConfig::none();
+            }
+            c
+        }
+    };
+    config.steps = a.steps;
+    let bar = Bar::new();
+    let (index, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
+    // Training views are kept at 1.5x the input side: room for the crop, a fraction of the memory.
+    let side = (config.net.input_size() as u32 * 3 / 2).min(R2N2_IMAGE_SIZE);
+    let train_views = load_views(&split.select(&index, Subset::Train), Some(side), &bar);
+    let heldout = load_views(&spread(split.select(&index, Subset::Test), a.heldout_shapes), Some(side), &bar);
+    println!(
+        "training on {} shapes ({} views), recall on {} held-out shapes; run {}",
+        train_views.len(),
+        train_views.view_count(),
+        heldout.len(),
+        run.display()
+    );
+    let device = global.device()?;
+    let session = Session { start, max_steps: None, max_seconds: a.max_minutes.map(|m| m * 60.0) };
+    let t = Instant::now();
+    let heldout = (!heldout.is_empty()).then_some(&heldout);
+    let state = train_retrieval(&train_views, heldout, &config, &run, session, &device, &bar)?;
+    println!("{} steps in {:.1} s, loss {:.4}", state.step, t.elapsed().as_secs_f64(), state.recent_loss);
+    for r in &state.recalls {
+        println!("  step {:>6}: held-out recall@1 {:.3}, @5 {:.3}", r.step, r.recall_at_1, r.recall_at_5);
+    }
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct IndexArgs {
+    /// Run folder of `train-retrieval` (the index is written there unless --out is given).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    /// Which shapes: train, val, test or all.
+    #[arg(long, default_value = "train")]
+    pub split: String,
+    #[arg(long)]
+    pub split_file: Option<PathBuf>,
+    /// Folder for the index files (default: the checkpoint folder).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Embeds every view of `records` and builds the index of their shapes.
+fn build_index(embedder: &Embedder, records: &[&ShapeRecord], bar: &Bar) -> Result<RetrievalIndex> {
+    let views = load_views(records, None, bar);
+    let mut shapes = Vec::with_capacity(views.len());
+    bar.start("embed", views.len() as u64);
+    for i in 0..views.len() {
+        shapes.push((views.shapes()[i].clone(), embedder.embed_rgba(views.views(i))));
+        bar.advance(1);
+    }
+    bar.finish();
+    RetrievalIndex::from_view_embeddings(embedder.config().clone(), shapes)
+}
+
+pub fn index(global: &GlobalArgs, a: IndexArgs) -> Result<()> {
+    let device = global.device()?;
+    let embedder = Embedder::load(&a.checkpoint, &device)?;
+    let bar = Bar::new();
+    let (shapes, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
+    let records: Vec<&ShapeRecord> = match a.split.as_str() {
+        "all" => shapes.records().iter().collect(),
+        s => split.select(&shapes, s.parse::<Subset>()?),
+    };
+    let t = Instant::now();
+    let index = build_index(&embedder, &records, &bar)?;
+    let out = a.out.unwrap_or(a.checkpoint);
+    index.save(&out)?;
+    println!(
+        "indexed {} shapes ({}) in {:.1} s into {}",
+        index.len(),
+        a.split,
+        t.elapsed().as_secs_f64(),
+        out.display()
+    );
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct RetrieveArgs {
+    /// Folder with the index and the embedding network (a `train-retrieval` run after `index`).
+    #[arg(long)]
+    pub index: PathBuf,
+    /// Query image (any size; RGBA renders are composited on white).
+    #[arg(long)]
+    pub image: PathBuf,
+    /// Only shapes of this category; default: the majority category of the top k.
+    #[arg(long)]
+    pub category: Option<deformnet::data::Category>,
+    #[arg(long, default_value_t = 5)]
+    pub k: usize,
+}
+
+pub fn retrieve(global: &GlobalArgs, a: RetrieveArgs) -> Result<()> {
+    let device = global.device()?;
+    let index = RetrievalIndex::load(&a.index)?;
+    let embedder = Embedder::load(&a.index, &device)?;
+    if embedder.config() != index.config() {
+        return Err(Error::format(RetrievalIndex::meta_path(&a.index), "the index was built with another network"));
+    }
+    let (embedding, warning) = embedder.embed_file(&a.image)?;
+    let r = index.query(&embedding, a.category, a.k)?;
+    let hits: Vec<serde_json::Value> = r
+        .hits
+        .iter()
+        .map(|h| {
+            serde_json::json!({
+                "synset": h.key.category.synset(),
+                "category": h.key.category.name(),
+                "id": h.key.id,
+                "distance": h.distance,
+            })
+        })
+        .collect();
+    let json = serde_json::json!({
+        "image": a.image.display().to_string(),
+        "category": r.category.name(),
+        "category_given": a.category.is_some(),
+        "hits": hits,
+        "warning": warning,
+    });
+    println!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+    Ok(())
+}
+
+#[derive(Debug, clap::Args)]
+pub struct EvalRetrievalArgs {
+    /// Folder with the train index and the embedding network.
+    #[arg(long)]
+    pub index: PathBuf,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    #[arg(long)]
+    pub split_file: Option<PathBuf>,
+    /// Test shapes evaluated (spread over the categories).
+    #[arg(long, default_value_t = usize::MAX)]
+    pub max_test_shapes: usize,
+    /// Views per test shape re-rendered in another look.
+    #[arg(long, default_value_t = 2)]
+    pub look_views: usize,
+    /// Surface samples per shape for the Chamfer distances.
+    #[arg(long, default_value_t = 2048)]
+    pub points: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+pub fn eval(global: &GlobalArgs, a: EvalRetrievalArgs) -> Result<()> {
+    use deformnet::eval::retrieval::{RetrievalEvalOptions, evaluate_retrieval};
+    let device = global.device()?;
+    let index = RetrievalIndex::load(&a.index)?;
+    let embedder = Embedder::load(&a.index, &device)?;
+    let bar = Bar::new();
+    let (shapes, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
+    let test = spread(split.select(&shapes, Subset::Test), a.max_test_shapes);
+    let train = split.select(&shapes, Subset::Train);
+    let options = RetrievalEvalOptions { look_views: a.look_views, points: a.points, seed: a.seed };
+    let t = Instant::now();
+    let report = evaluate_retrieval(&embedder, &index, &test, &train, &options, &bar)?;
+    let eval_s = t.elapsed().as_secs_f64();
+    let speed = speed(&embedder, &test)?;
+    let json = serde_json::json!({ "report": report, "speed": speed, "eval_seconds": eval_s });
+    println!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+    Ok(())
+}
+
+/// Milliseconds per 137 x 137 image embedded one at a time (file decode included) and per
+/// top-5 query on an index of 20,000 random unit keys.
+fn speed(embedder: &Embedder, test: &[&ShapeRecord]) -> Result<serde_json::Value> {
+    use rand::{Rng, SeedableRng};
+    let files: Vec<PathBuf> =
+        test.iter().filter_map(|r| r.renderings.as_ref().and_then(|s| s.image_path(0))).take(50).collect();
+    let mut embed_ms = f64::NAN;
+    if let Some(first) = files.first() {
+        embedder.embed_file(first)?; // warm-up
+        let t = Instant::now();
+        for f in &files {
+            embedder.embed_file(f)?;
+        }
+        embed_ms = t.elapsed().as_secs_f64() * 1e3 / files.len() as f64;
+    }
+    let dim = embedder.config().dim;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let cats = deformnet::data::Category::ALL;
+    let shapes: Vec<_> = (0..20_000)
+        .map(|i| {
+            let v: Vec<f32> = (0..dim).map(|_| rng.random_range(-1.0f32..1.0)).collect();
+            (deformnet::data::ShapeKey::new(cats[i % 5], format!("s{i}")), v)
+        })
+        .collect();
+    let big = RetrievalIndex::from_view_embeddings(embedder.config().clone(), shapes)?;
+    let queries: Vec<Vec<f32>> = (0..200).map(|_| (0..dim).map(|_| rng.random_range(-1.0f32..1.0)).collect()).collect();
+    big.query(&queries[0], None, 5)?;
+    let t = Instant::now();
+    for q in &queries {
+        big.query(q, None, 5)?;
+    }
+    let query_ms = t.elapsed().as_secs_f64() * 1e3 / queries.len() as f64;
+    Ok(serde_json::json!({
+        "embed_one_137px_image_ms": embed_ms,
+        "images_timed": files.len(),
+        "top5_query_20000_shapes_ms": query_ms,
+        "threads": rayon::current_num_threads(),
+    }))
+}

@@ -1,0 +1,164 @@
+//! The retrieval embedding's figures (issue targets): category accuracy of test views on
+//! the train index, the same on test views rendered in another look, the Chamfer distance of
+//! retrieved versus random same-category templates, and the shapes' own recall.
+
+use burn::prelude::*;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use crate::data::batch::{RandomSameCategory, TemplatePool, TemplateSampler};
+use crate::data::{ShapeKey, ShapeRecord, derive_seed};
+use crate::geometry::{Normalization, NormalizationKind, sample_surface};
+use crate::ops::chamfer::{ChamferOptions, chamfer_distance};
+use crate::progress::Progress;
+use crate::retrieval::{
+    Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler, ViewSelection, ViewSet, render_other_look,
+    split_view_recall,
+};
+use crate::{Error, Result};
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RetrievalEvalOptions {
+    /// Views per test shape rendered in another look.
+    pub look_views: usize,
+    /// Surface samples per shape for the Chamfer distances.
+    pub points: usize,
+    pub seed: u64,
+}
+
+impl Default for RetrievalEvalOptions {
+    fn default() -> Self {
+        RetrievalEvalOptions { look_views: 2, points: 2048, seed: 0 }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RetrievalReport {
+    pub index_shapes: usize,
+    pub test_shapes: usize,
+    pub test_views: usize,
+    /// Category of the top-1 shape equals the view's, no category given.
+    pub category_accuracy_top1: f32,
+    /// Majority category of the top 5 equals the view's.
+    pub category_accuracy_majority5: f32,
+    pub other_look_views: usize,
+    pub other_look_accuracy_top1: f32,
+    pub other_look_accuracy_majority5: f32,
+    /// Mean Chamfer (hemisphere normalization of the test shape) to the template drawn by
+    /// [`RetrievalSampler`] from the top 5 of the same category, queried with view 0.
+    pub chamfer_retrieved: f32,
+    /// The same to a [`RandomSameCategory`] template.
+    pub chamfer_random: f32,
+    pub chamfer_ratio: f32,
+    /// Test views against an index of test shapes (keys from even views, odd views query).
+    pub self_recall_at_1: f32,
+    pub self_recall_at_5: f32,
+}
+
+fn accuracy(index: &RetrievalIndex, queries: &[(ShapeKey, Vec<f32>)]) -> Result<[f32; 2]> {
+    let dim = index.dim();
+    let (mut top1, mut major, mut n) = (0usize, 0usize, 0usize);
+    for (key, emb) in queries {
+        for q in emb.chunks_exact(dim) {
+            let r = index.query(q, None, RETRIEVAL_CANDIDATES)?;
+            top1 += usize::from(r.hits.first().is_some_and(|h| h.key.category == key.category));
+            major += usize::from(r.category == key.category);
+            n += 1;
+        }
+    }
+    Ok([top1 as f32 / n.max(1) as f32, major as f32 / n.max(1) as f32])
+}
+
+/// `test` records need renderings and meshes; `train` records the meshes of the index's shapes.
+pub fn evaluate_retrieval(
+    embedder: &Embedder,
+    index: &RetrievalIndex,
+    test: &[&ShapeRecord],
+    train: &[&ShapeRecord],
+    options: &RetrievalEvalOptions,
+    progress: &dyn Progress,
+) -> Result<RetrievalReport> {
+    let (views, skipped) = ViewSet::load(test, ViewSelection::all(), progress);
+    if views.is_empty() {
+        return Err(Error::InvalidArgument(format!("no test shape with readable views ({} skipped)", skipped.len())));
+    }
+    let record = |k: &ShapeKey| test.iter().chain(train).find(|r| &r.key == k).copied();
+    progress.start("embed test", views.len() as u64);
+    let mut clean = Vec::new();
+    let mut other = Vec::new();
+    for (i, key) in views.shapes().iter().enumerate() {
+        clean.push((key.clone(), embedder.embed_rgba(views.views(i))));
+        let r = record(key).ok_or_else(|| Error::InvalidArgument(format!("{key} has no record")))?;
+        let rendered = r.renderings.as_ref().map(|s| s.views().to_vec()).unwrap_or_default();
+        let mesh = r.read_mesh()?;
+        let looks: Vec<image::RgbaImage> = rendered
+            .iter()
+            .take(options.look_views)
+            .enumerate()
+            .map(|(v, view)| render_other_look(&mesh, view, derive_seed(&[options.seed, key.stable_hash(), v as u64])))
+            .collect::<Result<_>>()?;
+        other.push((key.clone(), embedder.embed_rgba(&looks)));
+        progress.advance(1);
+    }
+    progress.finish();
+    let [category_accuracy_top1, category_accuracy_majority5] = accuracy(index, &clean)?;
+    let [other_look_accuracy_top1, other_look_accuracy_majority5] = accuracy(index, &other)?;
+    let self_recall = split_view_recall(index.config(), &clean, &[1, 5])?;
+
+    // Templates: retrieved (first view's embedding) and random, both same category, train pool.
+    let dim = index.dim();
+    let queries: Vec<(ShapeKey, Vec<f32>)> = clean.iter().map(|(k, e)| (k.clone(), e[..dim].to_vec())).collect();
+    let sampler = RetrievalSampler::new(index, &queries, RETRIEVAL_CANDIDATES, options.seed)?;
+    let random = RandomSameCategory { seed: options.seed };
+    let pool = TemplatePool::new(index.shapes().to_vec());
+    let pairs: Vec<(ShapeKey, ShapeKey, ShapeKey)> = queries
+        .iter()
+        .filter_map(|(k, _)| {
+            let a = sampler.choose(k, &pool, 0)?;
+            let b = random.choose(k, &pool, 0)?;
+            Some((k.clone(), pool.keys()[a].clone(), pool.keys()[b].clone()))
+        })
+        .collect();
+    let points = |k: &ShapeKey| -> Result<Vec<[f32; 3]>> {
+        let r = record(k).ok_or_else(|| Error::InvalidArgument(format!("{k} has no record")))?;
+        Ok(sample_surface(&r.read_mesh()?, options.points, options.seed, false)?.points().to_vec())
+    };
+    progress.start("chamfer", pairs.len() as u64);
+    let clouds: Vec<[Vec<f32>; 3]> = pairs
+        .par_iter()
+        .map(|(t, a, b)| {
+            let target = points(t)?;
+            let n = Normalization::fit(NormalizationKind::Hemisphere, &target)?;
+            let flat = |p: &[[f32; 3]]| p.iter().flat_map(|&q| n.apply_point(q)).collect::<Vec<f32>>();
+            let out = [flat(&target), flat(&points(a)?), flat(&points(b)?)];
+            progress.advance(1);
+            Ok(out)
+        })
+        .collect::<Result<_>>()?;
+    progress.finish();
+    let device = Device::flex();
+    let stack = |j: usize| {
+        let flat: Vec<f32> = clouds.iter().flat_map(|c| c[j].clone()).collect();
+        Tensor::<3>::from_data(TensorData::new(flat, [clouds.len(), options.points, 3]), &device)
+    };
+    let mean_chamfer = |j: usize| -> Result<f32> {
+        let d = chamfer_distance(stack(0), stack(j), &ChamferOptions::default())?.distance.reduced()?;
+        Ok(d.into_scalar::<f32>())
+    };
+    let (chamfer_retrieved, chamfer_random) = (mean_chamfer(1)?, mean_chamfer(2)?);
+    Ok(RetrievalReport {
+        index_shapes: index.len(),
+        test_shapes: views.len(),
+        test_views: views.view_count(),
+        category_accuracy_top1,
+        category_accuracy_majority5,
+        other_look_views: other.iter().map(|(_, e)| e.len() / dim).sum(),
+        other_look_accuracy_top1,
+        other_look_accuracy_majority5,
+        chamfer_retrieved,
+        chamfer_random,
+        chamfer_ratio: chamfer_retrieved / chamfer_random,
+        self_recall_at_1: self_recall[0],
+        self_recall_at_5: self_recall[1],
+    })
+}

@@ -1,0 +1,46 @@
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
+use burn::prelude::*;
+use burn::tensor::activation::relu;
+
+/// A convolution without bias, batch normalization and ReLU: the unit every Inception
+/// branch is built from (torchvision's `BasicConv2d`, batch-norm epsilon 1e-3).
+#[derive(Config, Debug)]
+pub struct ConvBnReluConfig {
+    pub in_channels: usize,
+    pub out_channels: usize,
+    /// Square kernel side (odd).
+    pub kernel: usize,
+    #[config(default = 1)]
+    pub stride: usize,
+}
+
+#[derive(Module, Debug)]
+pub struct ConvBnRelu {
+    conv: Conv2d,
+    norm: BatchNorm,
+}
+
+impl ConvBnReluConfig {
+    /// "Same" padding `kernel / 2`, so a stride of 1 keeps the spatial size.
+    pub fn init(&self, device: &Device) -> ConvBnRelu {
+        let p = self.kernel / 2;
+        ConvBnRelu {
+            conv: Conv2dConfig::new([self.in_channels, self.out_channels], [self.kernel, self.kernel])
+                .with_stride([self.stride, self.stride])
+                .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
+                .with_bias(false)
+                .init(device),
+            norm: BatchNormConfig::new(self.out_channels).with_epsilon(1e-3).init(device),
+        }
+    }
+}
+
+impl ConvBnRelu {
+    /// # Shapes
+    /// - `x`: `[batch, in_channels, h, w]`
+    /// - returns `[batch, out_channels, ceil(h / stride), ceil(w / stride)]`
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        relu(self.norm.forward(self.conv.forward(x)))
+    }
+}

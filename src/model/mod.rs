@@ -1,0 +1,4 @@
+//! Neural networks on burn modules.
+
+pub mod embedding;
+pub mod inception;

@@ -1,0 +1,191 @@
+//! Augmentation of renderings so that images unlike the generator's (other colours,
+//! backgrounds, framing, sharpness) still embed near their shape's views.
+//!
+//! Works on the RGBA rendering before [`preprocess_rgba`](crate::data::batch::preprocess_rgba):
+//! the result is opaque, so the preprocessing's compositing leaves it unchanged.
+
+use image::{Rgba, RgbaImage};
+use rand::Rng;
+use serde::{Deserialize, Serialize};
+
+/// Strengths of each perturbation; [`AugmentConfig::none`] turns all off.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct AugmentConfig {
+    /// The crop's side is a uniform fraction of the image's in `[crop_min, 1]`.
+    pub crop_min: f32,
+    /// Brightness, contrast, saturation and per-channel gain amplitudes.
+    pub jitter: f32,
+    /// Chance of repainting the object in a random colour (keeping its shading).
+    pub recolor: f32,
+    /// Chance of a random background (plain colour or gradient) instead of white.
+    pub background: f32,
+    /// Gaussian blur with a sigma uniform in `[0, blur_sigma]`, half of the time.
+    pub blur_sigma: f32,
+}
+
+impl Default for AugmentConfig {
+    fn default() -> Self {
+        AugmentConfig { crop_min: 0.85, jitter: 0.25, recolor: 0.5, background: 0.7, blur_sigma: 1.2 }
+    }
+}
+
+impl AugmentConfig {
+    pub fn none() -> Self {
+        AugmentConfig { crop_min: 1.0, jitter: 0.0, recolor: 0.0, background: 0.0, blur_sigma: 0.0 }
+    }
+}
+
+/// A background drawn behind the alpha mask.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Backdrop {
+    Plain([u8; 3]),
+    /// Top-left colour to bottom-right colour.
+    Gradient([u8; 3], [u8; 3]),
+    /// Squares of `cell` pixels in two colours.
+    Checker([u8; 3], [u8; 3], u32),
+}
+
+impl Backdrop {
+    fn at(&self, x: u32, y: u32, w: u32, h: u32) -> [f32; 3] {
+        let f = |c: [u8; 3]| c.map(f32::from);
+        match *self {
+            Backdrop::Plain(c) => f(c),
+            Backdrop::Gradient(a, b) => {
+                let t = (x + y) as f32 / (w + h).saturating_sub(2).max(1) as f32;
+                let (a, b) = (f(a), f(b));
+                std::array::from_fn(|k| a[k] + (b[k] - a[k]) * t)
+            }
+            Backdrop::Checker(a, b, cell) => f(if ((x / cell.max(1)) + (y / cell.max(1))) % 2 == 0 { a } else { b }),
+        }
+    }
+}
+
+fn random_colour(rng: &mut impl Rng) -> [u8; 3] {
+    std::array::from_fn(|_| rng.random_range(0..=255u8))
+}
+
+/// One random perturbation of `image` under `config`; opaque RGBA of a (possibly cropped) size.
+pub fn augment(image: &RgbaImage, config: &AugmentConfig, rng: &mut impl Rng) -> RgbaImage {
+    let cropped = random_crop(image, config.crop_min, rng);
+    let j = config.jitter;
+    let mut u = |amp: f32| {
+        if amp > 0.0 { rng.random_range(-amp..=amp) } else { 0.0 }
+    };
+    let look = Look {
+        brightness: u(j) * 0.5,
+        contrast: 1.0 + u(j),
+        saturation: 1.0 + u(2.0 * j),
+        gains: [1.0 + u(j * 0.5), 1.0 + u(j * 0.5), 1.0 + u(j * 0.5)],
+        recolor: None,
+    };
+    let look = Look { recolor: rng.random_bool(f64::from(config.recolor)).then(|| random_colour(rng)), ..look };
+    let backdrop = if rng.random_bool(f64::from(config.background)) {
+        if rng.random_bool(0.5) {
+            Backdrop::Plain(random_colour(rng))
+        } else {
+            Backdrop::Gradient(random_colour(rng), random_colour(rng))
+        }
+    } else {
+        Backdrop::Plain([255; 3])
+    };
+    let sigma =
+        if config.blur_sigma > 0.0 && rng.random_bool(0.5) { rng.random_range(0.0..config.blur_sigma) } else { 0.0 };
+    restyle(&cropped, &look, &backdrop, sigma)
+}
+
+/// Colour changes of the object's pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// Added to every channel, on the 0..1 scale.
+    pub brightness: f32,
+    /// Scale about mid grey.
+    pub contrast: f32,
+    /// Scale of the distance to the pixel's grey level.
+    pub saturation: f32,
+    pub gains: [f32; 3],
+    /// Repaint in this colour, keeping the shading (the grey level).
+    pub recolor: Option<[u8; 3]>,
+}
+
+impl Look {
+    pub const IDENTITY: Look = Look { brightness: 0.0, contrast: 1.0, saturation: 1.0, gains: [1.0; 3], recolor: None };
+}
+
+/// `image`'s object recoloured by `look`, over `backdrop`, blurred by `sigma` (0: none).
+pub fn restyle(image: &RgbaImage, look: &Look, backdrop: &Backdrop, sigma: f32) -> RgbaImage {
+    let (w, h) = image.dimensions();
+    let mut out = RgbaImage::new(w, h);
+    for (x, y, p) in image.enumerate_pixels() {
+        let c = p.0.map(|v| f32::from(v) / 255.0);
+        let grey = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+        let base: [f32; 3] = match look.recolor {
+            // Shading kept: the colour scaled by the grey level relative to a lit mid grey.
+            Some(col) => col.map(|v| f32::from(v) / 255.0 * (grey * 1.6).min(1.4)),
+            None => [c[0], c[1], c[2]],
+        };
+        let g = 0.299 * base[0] + 0.587 * base[1] + 0.114 * base[2];
+        let a = c[3];
+        let bg = backdrop.at(x, y, w, h);
+        let px: [u8; 3] = std::array::from_fn(|k| {
+            let v = g + (base[k] - g) * look.saturation;
+            let v = ((v - 0.5) * look.contrast + 0.5 + look.brightness) * look.gains[k];
+            let v = v.clamp(0.0, 1.0) * 255.0;
+            (v * a + bg[k] * (1.0 - a)).round().clamp(0.0, 255.0) as u8
+        });
+        out.put_pixel(x, y, Rgba([px[0], px[1], px[2], 255]));
+    }
+    if sigma > 0.05 { image::imageops::blur(&out, sigma) } else { out }
+}
+
+fn random_crop(image: &RgbaImage, crop_min: f32, rng: &mut impl Rng) -> RgbaImage {
+    let (w, h) = image.dimensions();
+    if crop_min >= 1.0 || w < 4 || h < 4 {
+        return image.clone();
+    }
+    let f = rng.random_range(crop_min.max(0.1)..=1.0);
+    let (cw, ch) = (((w as f32 * f).round() as u32).clamp(1, w), ((h as f32 * f).round() as u32).clamp(1, h));
+    let (x, y) = (rng.random_range(0..=w - cw), rng.random_range(0..=h - ch));
+    image::imageops::crop_imm(image, x, y, cw, ch).to_image()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn disc() -> RgbaImage {
+        RgbaImage::from_fn(20, 20, |x, y| {
+            let inside = (x as i32 - 10).pow(2) + (y as i32 - 10).pow(2) < 36;
+            if inside { Rgba([200, 40, 40, 255]) } else { Rgba([0, 0, 0, 0]) }
+        })
+    }
+
+    #[test]
+    fn identity_look_on_white_is_plain_compositing() {
+        let im = disc();
+        let out = restyle(&im, &Look::IDENTITY, &Backdrop::Plain([255; 3]), 0.0);
+        let want = crate::io::composite(&im, [255; 3]);
+        for (a, b) in out.pixels().zip(want.pixels()) {
+            assert_eq!([a[0], a[1], a[2], a[3]], [b[0], b[1], b[2], 255]);
+        }
+    }
+
+    #[test]
+    fn augmentation_is_opaque_seeded_and_keeps_the_object_inside_the_backdrop() {
+        let im = disc();
+        let config = AugmentConfig::default();
+        let a = augment(&im, &config, &mut ChaCha8Rng::seed_from_u64(5));
+        let b = augment(&im, &config, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(a, b);
+        assert!(a.pixels().all(|p| p[3] == 255));
+        let (w, h) = a.dimensions();
+        assert!((17..=20).contains(&w) && w == h, "crop of 0.85..1 of 20: {w} x {h}");
+        // Recoloured object over a checker: the centre takes the new colour, a corner the backdrop.
+        let look = Look { recolor: Some([0, 0, 255]), ..Look::IDENTITY };
+        let out = restyle(&im, &look, &Backdrop::Checker([10, 200, 10], [0, 0, 0], 4), 0.0);
+        let c = out.get_pixel(10, 10);
+        assert!(c[2] > 100 && c[0] == 0 && c[1] == 0, "{c:?}");
+        assert_eq!(out.get_pixel(0, 0).0, [10, 200, 10, 255]);
+    }
+}

@@ -1,0 +1,132 @@
+use image::RgbaImage;
+use image::imageops::FilterType;
+use rayon::prelude::*;
+
+use crate::data::{ShapeKey, ShapeRecord, Skipped};
+use crate::progress::Progress;
+use crate::{Error, Result};
+
+/// The rendered views of some shapes, decoded in memory (RGBA, so the background can change).
+#[derive(Debug, Clone, Default)]
+pub struct ViewSet {
+    shapes: Vec<ShapeKey>,
+    views: Vec<Vec<RgbaImage>>,
+}
+
+/// Which views of each shape [`ViewSet::load`] reads and how.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ViewSelection {
+    /// Views `first..first + count` of `renderings.txt` (fewer if a shape has fewer).
+    pub first: usize,
+    pub count: usize,
+    /// Resize each view to this square side (RGBA, bilinear); `None` keeps the file's size.
+    pub side: Option<u32>,
+}
+
+impl ViewSelection {
+    pub fn all() -> Self {
+        ViewSelection { first: 0, count: usize::MAX, side: None }
+    }
+}
+
+impl ViewSet {
+    /// Shapes with their views; every shape needs one view or more.
+    pub fn new(shapes: Vec<ShapeKey>, views: Vec<Vec<RgbaImage>>) -> Result<Self> {
+        if shapes.len() != views.len() || views.iter().any(Vec::is_empty) {
+            return Err(Error::InvalidArgument(format!(
+                "a view set needs views for each of its {} shapes ({} lists given, none empty)",
+                shapes.len(),
+                views.len()
+            )));
+        }
+        Ok(ViewSet { shapes, views })
+    }
+
+    /// Reads the selected views of each record with renderings; records without renderings
+    /// or whose selected views all fail to decode are skipped (with the reason), and a view
+    /// that fails alone is reported to `progress`.
+    pub fn load(records: &[&ShapeRecord], selection: ViewSelection, progress: &dyn Progress) -> (Self, Vec<Skipped>) {
+        progress.start("views", records.len() as u64);
+        let loaded: Vec<std::result::Result<(ShapeKey, Vec<RgbaImage>), Skipped>> = records
+            .par_iter()
+            .map(|r| {
+                let result = Self::load_one(r, selection, progress);
+                progress.advance(1);
+                result
+            })
+            .collect();
+        progress.finish();
+        let mut set = ViewSet::default();
+        let mut skipped = Vec::new();
+        for l in loaded {
+            match l {
+                Ok((k, v)) => {
+                    set.shapes.push(k);
+                    set.views.push(v);
+                }
+                Err(s) => skipped.push(s),
+            }
+        }
+        (set, skipped)
+    }
+
+    fn load_one(
+        r: &ShapeRecord,
+        selection: ViewSelection,
+        progress: &dyn Progress,
+    ) -> std::result::Result<(ShapeKey, Vec<RgbaImage>), Skipped> {
+        let skip = |why: String| Skipped::new(r.key.clone(), why);
+        let renderings = r.renderings.as_ref().ok_or_else(|| skip("no renderings".into()))?;
+        let end = selection.first.saturating_add(selection.count).min(renderings.len());
+        let mut views = Vec::new();
+        for v in selection.first..end {
+            let Some(path) = renderings.image_path(v) else {
+                continue;
+            };
+            match crate::io::load_image_rgba(&path) {
+                Ok(im) => views.push(match selection.side {
+                    Some(s) if im.dimensions() != (s, s) => image::imageops::resize(&im, s, s, FilterType::Triangle),
+                    _ => im,
+                }),
+                Err(e) => progress.warn(&format!("skipped view: {e}")),
+            }
+        }
+        if views.is_empty() {
+            return Err(skip(format!("no readable view among {}..{end}", selection.first)));
+        }
+        Ok((r.key.clone(), views))
+    }
+
+    pub fn len(&self) -> usize {
+        self.shapes.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.shapes.is_empty()
+    }
+
+    pub fn shapes(&self) -> &[ShapeKey] {
+        &self.shapes
+    }
+
+    pub fn views(&self, shape: usize) -> &[RgbaImage] {
+        &self.views[shape]
+    }
+
+    pub fn view_count(&self) -> usize {
+        self.views.iter().map(Vec::len).sum()
+    }
+
+    /// Views `range` of every shape (shapes left with none are dropped).
+    pub fn select_views(&self, range: std::ops::Range<usize>) -> ViewSet {
+        let mut out = ViewSet::default();
+        for (k, v) in self.shapes.iter().zip(&self.views) {
+            let v: Vec<RgbaImage> = v.iter().skip(range.start).take(range.len()).cloned().collect();
+            if !v.is_empty() {
+                out.shapes.push(k.clone());
+                out.views.push(v);
+            }
+        }
+        out
+    }
+}

@@ -1,0 +1,103 @@
+use super::*;
+use crate::data::{Category, synth};
+use crate::model::inception::{BranchWidths, InceptionTrunkConfig};
+use crate::progress::NoProgress;
+use crate::render::{Camera, render_mesh};
+
+/// `per_category` procedural shapes of each category, `views` renders each at `side` px.
+fn tiny_views(per_category: usize, views: usize, side: u32) -> ViewSet {
+    let mut shapes = Vec::new();
+    let mut images = Vec::new();
+    for c in Category::ALL {
+        for k in 0..per_category {
+            let shape = synth::generate(c, 100 + k as u64).unwrap();
+            let ims = synth::sample_views(k as u64 * 31 + c.index() as u64, views)
+                .iter()
+                .map(|v| render_mesh(&shape.mesh, &Camera::from_view(v, side, side).unwrap(), shape.color))
+                .collect();
+            shapes.push(ShapeKey::new(c, format!("{}{k}", c.name())));
+            images.push(ims);
+        }
+    }
+    ViewSet::new(shapes, images).unwrap()
+}
+
+fn tiny_config(steps: usize) -> RetrievalTrainConfig {
+    let trunk = InceptionTrunkConfig::new(32, 3, [8, 16], vec![vec![BranchWidths::new(8, [8, 8], [4, 4], 4)]]);
+    let mut config = RetrievalTrainConfig::new(EmbeddingNetConfig::new(trunk).with_dim(32), steps);
+    config.shapes_per_batch = 8;
+    config.views_per_shape = 3;
+    config.learning_rate = 3e-3;
+    config.augment = AugmentConfig { crop_min: 0.92, jitter: 0.1, recolor: 0.0, background: 0.0, blur_sigma: 0.0 };
+    config.eval_every = 0;
+    config.checkpoint_every = 0;
+    config
+}
+
+#[test]
+fn a_few_hundred_steps_raise_recall_well_above_chance() {
+    // 20 shapes; train on views 0-3, recall on the unseen views 4 (key) and 5 (query).
+    let all = tiny_views(4, 6, 40);
+    let (train, heldout) = (all.select_views(0..4), all.select_views(4..6));
+    let config = tiny_config(300);
+    let device = Device::flex();
+    let untrained = Embedder::new(&config.net.init(&device), config.net.clone(), &device);
+    let before = heldout_recall(&untrained, &heldout, &config.net).unwrap();
+    let run = tempfile::tempdir().unwrap();
+    let state = train_retrieval(
+        &train,
+        Some(&heldout),
+        &config,
+        run.path(),
+        Session::to_end(Start::Fresh),
+        &device,
+        &NoProgress,
+    )
+    .unwrap();
+    let after = state.recalls.last().unwrap();
+    eprintln!(
+        "held-out recall@1 untrained {:.3}, after 300 steps {:.3} (@5 {:.3})",
+        before[0], after.recall_at_1, after.recall_at_5
+    );
+    // Chance recall@1 is 1/20 = 0.05. Measured (seed 0): untrained 0.35 (a random net already
+    // sees each shape's colour), after 300 steps 0.75, recall@5 1.0.
+    assert!(after.recall_at_1 >= 0.6, "recall@1 {:.2} (untrained {:.2})", after.recall_at_1, before[0]);
+    assert!(after.recall_at_1 > before[0] + 0.25, "recall@1 {:.2} vs untrained {:.2}", after.recall_at_1, before[0]);
+
+    // The checkpoint reloads to the same embeddings.
+    let loaded = Embedder::load(run.path(), &device).unwrap();
+    let again = heldout_recall(&loaded, &heldout, &config.net).unwrap();
+    assert_eq!(again[0], after.recall_at_1);
+}
+
+#[test]
+fn resume_continues_exactly() {
+    // Both runs share one start (the step-2 checkpoint, so the initialization is the same): A
+    // then runs steps 2-3 in memory, B stops after step 2, reloads weights and optimizer, runs 3.
+    let train = tiny_views(1, 3, 32);
+    let device = Device::flex();
+    let mut cfg = tiny_config(4);
+    cfg.shapes_per_batch = 4;
+    let a = tempfile::tempdir().unwrap();
+    let b = tempfile::tempdir().unwrap();
+    let run = |dir: &Path, start, max_steps| {
+        let session = Session { start, max_steps, max_seconds: None };
+        train_retrieval(&train, None, &cfg, dir, session, &device, &NoProgress)
+    };
+    assert_eq!(run(a.path(), Start::Fresh, Some(2)).unwrap().step, 2);
+    assert!(run(a.path(), Start::Fresh, None).is_err(), "a fresh start must not overwrite a run");
+    for f in [
+        TRAIN_STATE_FILE,
+        OPTIMIZER_FILE,
+        crate::retrieval::EMBEDDING_WEIGHTS_FILE,
+        crate::retrieval::EMBEDDING_CONFIG_FILE,
+    ] {
+        std::fs::copy(a.path().join(f), b.path().join(f)).unwrap();
+    }
+    let sa = run(a.path(), Start::Resume, None).unwrap();
+    assert_eq!(run(b.path(), Start::Resume, Some(1)).unwrap().step, 3);
+    let sb = run(b.path(), Start::Resume, None).unwrap();
+    assert_eq!((sa.step, sb.step), (4, 4));
+    let embed = |dir: &Path| Embedder::load(dir, &device).unwrap().embed_rgba(train.views(0));
+    assert_eq!(embed(a.path()), embed(b.path()));
+}
