@@ -309,10 +309,10 @@ pub fn eval(global: &GlobalArgs, a: EvalRetrievalArgs) -> Result<()> {
     let bar = Bar::new();
     let (shapes, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
     let test = spread(split.select(&shapes, Subset::Test), a.max_test_shapes);
-    let train = split.select(&shapes, Subset::Train);
+    let all: Vec<&ShapeRecord> = shapes.records().iter().collect();
     let options = RetrievalEvalOptions { look_views: a.look_views, points: a.points, seed: a.seed };
     let t = Instant::now();
-    let report = evaluate_retrieval(&embedder, &index, &test, &train, &options, &bar)?;
+    let report = evaluate_retrieval(&embedder, &index, &test, &all, &options, &bar)?;
     let eval_s = t.elapsed().as_secs_f64();
     let speed = speed(&embedder, &test)?;
     let json = serde_json::json!({ "report": report, "speed": speed, "eval_seconds": eval_s });

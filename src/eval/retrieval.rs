@@ -69,12 +69,13 @@ fn accuracy(index: &RetrievalIndex, queries: &[(ShapeKey, Vec<f32>)]) -> Result<
     Ok([top1 as f32 / n.max(1) as f32, major as f32 / n.max(1) as f32])
 }
 
-/// `test` records need renderings and meshes; `train` records the meshes of the index's shapes.
+/// `test` records need renderings and meshes; `index_records` must include the records (with
+/// meshes) of the index's shapes.
 pub fn evaluate_retrieval(
     embedder: &Embedder,
     index: &RetrievalIndex,
     test: &[&ShapeRecord],
-    train: &[&ShapeRecord],
+    index_records: &[&ShapeRecord],
     options: &RetrievalEvalOptions,
     progress: &dyn Progress,
 ) -> Result<RetrievalReport> {
@@ -82,7 +83,7 @@ pub fn evaluate_retrieval(
     if views.is_empty() {
         return Err(Error::InvalidArgument(format!("no test shape with readable views ({} skipped)", skipped.len())));
     }
-    let record = |k: &ShapeKey| test.iter().chain(train).find(|r| &r.key == k).copied();
+    let record = |k: &ShapeKey| test.iter().chain(index_records).find(|r| &r.key == k).copied();
     progress.start("embed test", views.len() as u64);
     let mut clean = Vec::new();
     let mut other = Vec::new();
