@@ -10,10 +10,13 @@
 //!   ([`ops::host`]).
 //! - [`data`]: ShapeNet / 3D-R2N2 layouts, the procedural generator ([`data::synth`]), the
 //!   preprocessing cache and training batches (on `io`, `render` and `geometry`).
-//! - [`model`]: the networks' burn modules (voxel encoder, U-Net decoder, FFD head, fusion), the
-//!   deformation loss, PyTorch `.npz` weights and the reference network (on `ops`).
-//! - [`train`]: what training loops share: checkpoints that resume exactly, the run folder's
-//!   configuration record and metrics log.
+//! - [`model`]: the networks' burn modules: the Inception trunk and the retrieval embedding, the
+//!   voxel encoder, U-Net decoder, FFD head and fusion, the deformation loss, PyTorch `.npz` weights
+//!   and the reference network (on `ops`).
+//! - [`retrieval`]: metric-learning losses, augmentation, the shape index and the retrieval
+//!   template sampler (on `model` and `data`).
+//! - [`train`] and [`eval`]: what training loops share (checkpoints that resume exactly, the run
+//!   folder's configuration record and metrics log), the training loops and the evaluations.
 //!
 //! Leaves that any layer may use: [`error`] (the one error enum), [`progress`] (the callback long
 //! jobs report through) and [`backend`] (which burn [`Device`](burn::tensor::Device) to run on; the
@@ -22,12 +25,14 @@
 pub mod backend;
 pub mod data;
 pub mod error;
+pub mod eval;
 pub mod geometry;
 pub mod io;
 pub mod model;
 pub mod ops;
 pub mod progress;
 pub mod render;
+pub mod retrieval;
 pub mod train;
 
 #[cfg(test)]

@@ -21,6 +21,7 @@ pub mod synth;
 pub use category::Category;
 pub use index::{IndexOptions, ShapeIndex, ShapeRecord};
 pub use key::ShapeKey;
+pub(crate) use key::derive_seed;
 pub use layout::ShapeNetVersion;
 pub use roots::{DatasetRoots, SYNTH_RENDERING_DIR, SYNTH_SHAPENET_DIR, SYNTH_VOXEL_DIR};
 pub use shapenet_rendering::RenderingSet;

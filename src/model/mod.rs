@@ -1,4 +1,6 @@
-//! Network building blocks for DeformNet and the reference network.
+//! Network building blocks for DeformNet, the retrieval embedding and the reference network.
+//!
+//! [`inception`] is the GoogLeNet-style image trunk; [`embedding`] puts the retrieval head on it.
 //!
 //! The 3D parts ([`VoxelEncoder`], [`fuse_tiled`], [`UNetDecoder`], [`FfdHead`]) and the loss
 //! ([`chamfer_deformation_loss`]) are shared by every model; [`ConvImageEncoder`] and
@@ -9,8 +11,10 @@
 
 mod conv_image_encoder;
 mod deformation_loss;
+pub mod embedding;
 mod ffd_head;
 mod fusion;
+pub mod inception;
 mod param_path;
 mod reference_net;
 mod torch_state;

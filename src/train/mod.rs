@@ -2,6 +2,7 @@
 //! folder's configuration record and metrics log.
 
 pub mod checkpoint;
+pub mod retrieval;
 pub mod run_dir;
 
 pub use checkpoint::{BestMetric, CheckpointStore, LoopState, Restored, RngState};
