@@ -11,6 +11,7 @@
 
 mod conv_image_encoder;
 mod deformation_loss;
+mod deformnet;
 pub mod embedding;
 mod ffd_head;
 mod fusion;
@@ -23,6 +24,7 @@ mod voxel_encoder;
 
 pub use conv_image_encoder::{ConvImageEncoder, ConvImageEncoderConfig};
 pub use deformation_loss::{Deformation, chamfer_deformation_loss};
+pub use deformnet::{DeformNet, DeformNetConfig};
 pub use ffd_head::{FfdHead, FfdHeadConfig};
 pub use fusion::fuse_tiled;
 pub use reference_net::{ReferenceNet, ReferenceNetConfig};
