@@ -17,7 +17,7 @@ pub struct AugmentConfig {
     pub jitter: f32,
     /// Chance of repainting the object in a random colour (keeping its shading).
     pub recolor: f32,
-    /// Chance of a random background (plain colour or gradient) instead of white.
+    /// Chance of a random background (plain colour, gradient or noise image) instead of white.
     pub background: f32,
     /// Gaussian blur with a sigma uniform in `[0, blur_sigma]`, half of the time.
     pub blur_sigma: f32,
@@ -25,7 +25,7 @@ pub struct AugmentConfig {
 
 impl Default for AugmentConfig {
     fn default() -> Self {
-        AugmentConfig { crop_min: 0.85, jitter: 0.25, recolor: 0.5, background: 0.7, blur_sigma: 1.2 }
+        AugmentConfig { crop_min: 0.85, jitter: 0.35, recolor: 0.7, background: 0.9, blur_sigma: 1.2 }
     }
 }
 
@@ -43,6 +43,12 @@ pub enum Backdrop {
     Gradient([u8; 3], [u8; 3]),
     /// Squares of `cell` pixels in two colours.
     Checker([u8; 3], [u8; 3], u32),
+    /// Smooth random colour blobs: colours drawn from `seed` on a grid of `cell` pixels,
+    /// interpolated bilinearly (a random image behind the alpha mask).
+    Noise {
+        seed: u64,
+        cell: u32,
+    },
 }
 
 impl Backdrop {
@@ -56,6 +62,21 @@ impl Backdrop {
                 std::array::from_fn(|k| a[k] + (b[k] - a[k]) * t)
             }
             Backdrop::Checker(a, b, cell) => f(if ((x / cell.max(1)) + (y / cell.max(1))) % 2 == 0 { a } else { b }),
+            Backdrop::Noise { seed, cell } => {
+                let (gx, gy) = (x as f32 / cell.max(1) as f32, y as f32 / cell.max(1) as f32);
+                let (i, j) = (gx.floor() as u64, gy.floor() as u64);
+                let (tx, ty) = (gx.fract(), gy.fract());
+                let corner = |a: u64, b: u64| {
+                    let h = crate::data::derive_seed(&[seed, a, b]).to_le_bytes();
+                    [f32::from(h[0]), f32::from(h[1]), f32::from(h[2])]
+                };
+                let (c00, c10, c01, c11) = (corner(i, j), corner(i + 1, j), corner(i, j + 1), corner(i + 1, j + 1));
+                std::array::from_fn(|k| {
+                    let top = c00[k] + (c10[k] - c00[k]) * tx;
+                    let bottom = c01[k] + (c11[k] - c01[k]) * tx;
+                    top + (bottom - top) * ty
+                })
+            }
         }
     }
 }
@@ -80,10 +101,10 @@ pub fn augment(image: &RgbaImage, config: &AugmentConfig, rng: &mut impl Rng) ->
     };
     let look = Look { recolor: rng.random_bool(f64::from(config.recolor)).then(|| random_colour(rng)), ..look };
     let backdrop = if rng.random_bool(f64::from(config.background)) {
-        if rng.random_bool(0.5) {
-            Backdrop::Plain(random_colour(rng))
-        } else {
-            Backdrop::Gradient(random_colour(rng), random_colour(rng))
+        match rng.random_range(0..3) {
+            0 => Backdrop::Plain(random_colour(rng)),
+            1 => Backdrop::Gradient(random_colour(rng), random_colour(rng)),
+            _ => Backdrop::Noise { seed: rng.random(), cell: rng.random_range(4..24) },
         }
     } else {
         Backdrop::Plain([255; 3])

@@ -10,7 +10,7 @@ use crate::render::{Camera, R2N2_IMAGE_SIZE, RenderOptions, ViewParams, render_m
 /// A 137 x 137 render of `mesh` from `view` in a look unlike the generator's defaults, drawn
 /// from `seed`: a random colour, another key light (direction, ambient, diffuse), a checker or
 /// gradient backdrop behind the object, brightness and contrast changes and a slight blur. The
-/// training augmentation never uses checkers nor changes the light.
+/// training augmentation never uses checkers nor changes the light (it recolours the 2D image).
 pub fn render_other_look(mesh: &TriMesh, view: &ViewParams, seed: u64) -> Result<RgbaImage> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut colour = || -> [u8; 3] { std::array::from_fn(|_| rng.random_range(0..=255u8)) };

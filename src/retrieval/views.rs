@@ -130,3 +130,36 @@ impl ViewSet {
         out
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::data::synth_dataset::{SynthConfig, write_synthetic};
+    use crate::data::{Category, IndexOptions, ShapeIndex};
+    use crate::progress::NoProgress;
+
+    #[test]
+    fn loads_the_selected_views_resized_and_skips_shapes_without_renderings() {
+        let dir = tempfile::tempdir().unwrap();
+        let config =
+            SynthConfig { per_category: 2, views: 3, categories: vec![Category::Car], ..SynthConfig::default() };
+        let summary = write_synthetic(dir.path(), &config, &NoProgress).unwrap();
+        let options = IndexOptions { categories: vec![Category::Car], ..IndexOptions::default() };
+        let index = ShapeIndex::scan(&summary.roots, &options, &NoProgress).unwrap();
+        let mut records: Vec<&ShapeRecord> = index.records().iter().collect();
+        let mut bare = records[0].clone();
+        bare.key.id = "no-renderings".into();
+        bare.renderings = None;
+        records.push(&bare);
+        let selection = ViewSelection { first: 1, count: 5, side: Some(40) };
+        let (set, skipped) = ViewSet::load(&records, selection, &NoProgress);
+        assert_eq!(set.len(), 2);
+        assert_eq!(skipped.len(), 1);
+        assert_eq!(set.view_count(), 4, "views 1 and 2 of each shape");
+        assert!(set.views(0).iter().all(|v| v.dimensions() == (40, 40)));
+        // The same view read whole, then resized the same way, is identical.
+        let whole = crate::io::load_image_rgba(records[0].renderings.as_ref().unwrap().image_path(1).unwrap()).unwrap();
+        assert_eq!(set.views(0)[0], image::imageops::resize(&whole, 40, 40, FilterType::Triangle));
+        assert_eq!(set.select_views(1..2).view_count(), 2);
+    }
+}
