@@ -202,7 +202,7 @@ fn build_index(embedder: &Embedder, records: &[&ShapeRecord], bar: &Bar) -> Resu
     let mut shapes = Vec::with_capacity(views.len());
     bar.start("embed", views.len() as u64);
     for i in 0..views.len() {
-        shapes.push((views.shapes()[i].clone(), embedder.embed_rgba(views.views(i))));
+        shapes.push((views.shapes()[i].clone(), embedder.embed_rgba(views.views(i))?));
         bar.advance(1);
     }
     bar.finish();

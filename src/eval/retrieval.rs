@@ -88,7 +88,7 @@ pub fn evaluate_retrieval(
     let mut clean = Vec::new();
     let mut other = Vec::new();
     for (i, key) in views.shapes().iter().enumerate() {
-        clean.push((key.clone(), embedder.embed_rgba(views.views(i))));
+        clean.push((key.clone(), embedder.embed_rgba(views.views(i))?));
         let r = record(key).ok_or_else(|| Error::InvalidArgument(format!("{key} has no record")))?;
         let rendered = r.renderings.as_ref().map(|s| s.views().to_vec()).unwrap_or_default();
         let mesh = r.read_mesh()?;
@@ -98,7 +98,7 @@ pub fn evaluate_retrieval(
             .enumerate()
             .map(|(v, view)| render_other_look(&mesh, view, derive_seed(&[options.seed, key.stable_hash(), v as u64])))
             .collect::<Result<_>>()?;
-        other.push((key.clone(), embedder.embed_rgba(&looks)));
+        other.push((key.clone(), embedder.embed_rgba(&looks)?));
         progress.advance(1);
     }
     progress.finish();

@@ -7,6 +7,7 @@ use rayon::prelude::*;
 
 use crate::data::batch::{ImageConfig, load_view_image, preprocess_rgba};
 use crate::model::embedding::{EmbeddingNet, EmbeddingNetConfig};
+use crate::ops::host::read_vec;
 use crate::{Error, Result};
 
 /// The embedding network's weights in a run folder (burnpack).
@@ -67,19 +68,19 @@ impl Embedder {
     }
 
     /// Embeddings of preprocessed inputs (`3 * size * size` each), `n * dim` values.
-    pub fn embed_inputs(&self, inputs: &[Vec<f32>]) -> Vec<f32> {
+    pub fn embed_inputs(&self, inputs: &[Vec<f32>]) -> Result<Vec<f32>> {
         let s = self.config.input_size();
         let mut out = Vec::with_capacity(inputs.len() * self.config.dim);
         for chunk in inputs.chunks(EMBED_BATCH) {
             let flat: Vec<f32> = chunk.concat();
             let x = Tensor::<4>::from_data(TensorData::new(flat, [chunk.len(), 3, s, s]), &self.device);
-            out.extend(self.net.forward(x).into_data().try_to_vec::<f32>().unwrap_or_default());
+            out.extend(read_vec::<f32, 2, _>("embed", self.net.forward(x))?);
         }
-        out
+        Ok(out)
     }
 
     /// Embeddings of RGBA renderings (preprocessed here), `n * dim` values.
-    pub fn embed_rgba(&self, images: &[RgbaImage]) -> Vec<f32> {
+    pub fn embed_rgba(&self, images: &[RgbaImage]) -> Result<Vec<f32>> {
         let config = self.image_config();
         let inputs: Vec<Vec<f32>> = images.par_iter().map(|im| preprocess_rgba(im, &config)).collect();
         self.embed_inputs(&inputs)
@@ -88,7 +89,7 @@ impl Embedder {
     /// The embedding of an image file of any size, and a warning when it was not 137 x 137.
     pub fn embed_file(&self, path: &Path) -> Result<(Vec<f32>, Option<String>)> {
         let (input, warning) = load_view_image(path, &self.image_config())?;
-        Ok((self.embed_inputs(&[input]), warning))
+        Ok((self.embed_inputs(&[input])?, warning))
     }
 }
 
@@ -155,11 +156,11 @@ mod tests {
         Embedder::save_net(&embedder.net, &embedder.config, dir.path()).unwrap();
         let back = Embedder::load(dir.path(), &Device::flex()).unwrap();
         let im = vec![RgbaImage::from_fn(20, 20, |x, y| image::Rgba([(x * 12) as u8, (y * 12) as u8, 90, 255]))];
-        let want = embedder.embed_rgba(&im);
-        assert_eq!(want, back.embed_rgba(&im));
+        let want = embedder.embed_rgba(&im).unwrap();
+        assert_eq!(want, back.embed_rgba(&im).unwrap());
         // Another backend reads the same file.
         #[allow(deprecated)]
-        let other = Embedder::load(dir.path(), &Device::ndarray()).unwrap().embed_rgba(&im);
+        let other = Embedder::load(dir.path(), &Device::ndarray()).unwrap().embed_rgba(&im).unwrap();
         for (a, b) in want.iter().zip(&other) {
             assert!((a - b).abs() < 1e-4, "{a} vs {b}");
         }
@@ -178,7 +179,7 @@ mod tests {
         let plain = Device::flex();
         let inputs: Vec<Vec<f32>> =
             x.inner().into_data().try_to_vec::<f32>().unwrap().chunks(3 * 64 * 64).map(<[f32]>::to_vec).collect();
-        let in_memory = Embedder::new(&net, config.clone(), &plain).embed_inputs(&inputs);
-        assert_eq!(in_memory, Embedder::load(dir.path(), &plain).unwrap().embed_inputs(&inputs));
+        let in_memory = Embedder::new(&net, config.clone(), &plain).embed_inputs(&inputs).unwrap();
+        assert_eq!(in_memory, Embedder::load(dir.path(), &plain).unwrap().embed_inputs(&inputs).unwrap());
     }
 }

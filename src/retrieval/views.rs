@@ -134,7 +134,7 @@ impl ViewSet {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::synth_dataset::{SynthConfig, write_synthetic};
+    use crate::data::synth::{SynthConfig, write_synthetic};
     use crate::data::{Category, IndexOptions, ShapeIndex};
     use crate::progress::NoProgress;
 

@@ -119,7 +119,9 @@ impl CheckpointStore {
             tempfile::Builder::new().prefix(".partial-").tempdir_in(&self.dir).map_err(|e| Error::io(&self.dir, e))?;
         let p = partial.path();
         let record_error = |file: &str, e: burn::store::RecordError| Error::format(p.join(file), e.to_string());
-        model.clone().save_file(p.join(MODEL_FILE)).map_err(|e| record_error(MODEL_FILE, e))?;
+        // `valid()` first: burn keeps batch-norm running statistics per thread while training and
+        // merges them only there, so a record of the training module would store stale ones.
+        model.valid().save_file(p.join(MODEL_FILE)).map_err(|e| record_error(MODEL_FILE, e))?;
         optimizer.save(p.join(OPTIMIZER_FILE)).map_err(|e| record_error(OPTIMIZER_FILE, e))?;
         scheduler.to_record().save(p.join(SCHEDULER_FILE)).map_err(|e| record_error(SCHEDULER_FILE, e))?;
         let json = serde_json::to_vec_pretty(state)

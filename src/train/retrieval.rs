@@ -255,8 +255,9 @@ pub fn train_retrieval(
 
 /// Recall@1 and @5 of [`split_view_recall`] on clean (not augmented) views.
 pub fn heldout_recall(embedder: &Embedder, views: &ViewSet, config: &EmbeddingNetConfig) -> Result<[f32; 2]> {
-    let embedded: Vec<(ShapeKey, Vec<f32>)> =
-        (0..views.len()).map(|i| (views.shapes()[i].clone(), embedder.embed_rgba(views.views(i)))).collect();
+    let embedded: Vec<(ShapeKey, Vec<f32>)> = (0..views.len())
+        .map(|i| Ok((views.shapes()[i].clone(), embedder.embed_rgba(views.views(i))?)))
+        .collect::<Result<_>>()?;
     let r = split_view_recall(config, &embedded, &[1, 5])?;
     Ok([r[0], r[1]])
 }

@@ -98,6 +98,6 @@ fn resume_continues_exactly() {
     assert_eq!(run(b.path(), Start::Resume, Some(1)).unwrap().step, 3);
     let sb = run(b.path(), Start::Resume, None).unwrap();
     assert_eq!((sa.step, sb.step), (4, 4));
-    let embed = |dir: &Path| Embedder::load(dir, &device).unwrap().embed_rgba(train.views(0));
+    let embed = |dir: &Path| Embedder::load(dir, &device).unwrap().embed_rgba(train.views(0)).unwrap();
     assert_eq!(embed(a.path()), embed(b.path()));
 }
