@@ -50,6 +50,10 @@ fn main() -> deformnet::Result<()> {
     if let Some(e) = failed {
         return Err(e);
     }
+    // Where the step's time goes: the image trunk alone, forward and backward.
+    timing::time_case("  of which image trunk, batch 16, fwd + bwd", 1, 8, 20.0, || {
+        let _ = net.trunk.forward(images.clone()).sum().backward();
+    });
 
     let plain = net.valid();
     let dense = clouds(1, 16384, 2);
