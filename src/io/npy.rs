@@ -142,7 +142,7 @@ pub(super) fn check_shape(op: &'static str, shape: &[usize], len: usize) -> Resu
 /// Writes `data` (C order) with `shape` as a little-endian float32 `.npy` file, atomically.
 pub fn write_npy_f32(path: impl AsRef<Path>, shape: &[usize], data: &[f32]) -> Result<()> {
     check_shape("write_npy_f32", shape, data.len())?;
-    write_atomic(path, |w| encode_f32(w, shape, data))
+    write_atomic(path, |w| encode(w, shape, data))
 }
 
 /// Writes `data` (C order) with `shape` as a little-endian int64 `.npy` file, atomically.
@@ -151,12 +151,12 @@ pub fn write_npy_i64(path: impl AsRef<Path>, shape: &[usize], data: &[i64]) -> R
     write_atomic(path, |w| encode(w, shape, data))
 }
 
-/// Streams a float32 array in `.npy` form to `w`.
-pub(super) fn encode_f32(w: impl std::io::Write, shape: &[usize], data: &[f32]) -> std::io::Result<()> {
-    encode(w, shape, data)
-}
-
-fn encode<T: Element + npyz::Serialize>(w: impl std::io::Write, shape: &[usize], data: &[T]) -> std::io::Result<()> {
+/// Streams an array in `.npy` form (the element type's little-endian dtype) to `w`.
+pub(super) fn encode<T: Element + npyz::Serialize>(
+    w: impl std::io::Write,
+    shape: &[usize],
+    data: &[T],
+) -> std::io::Result<()> {
     let shape: Vec<u64> = shape.iter().map(|&d| d as u64).collect();
     // Little-endian on every machine, like NumPy's default files.
     let dtype = T::DTYPE.parse::<npyz::TypeStr>().map_err(|e| std::io::Error::other(e.to_string()))?;

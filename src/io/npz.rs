@@ -8,7 +8,7 @@ use npyz::npz::{NpzArchive, NpzWriter};
 use npyz::zip::result::ZipError;
 use npyz::zip::{CompressionMethod, write::FileOptions};
 
-use super::npy::{NpyArray, check_shape, decode_npy, encode_f32};
+use super::npy::{NpyArray, check_shape, decode_npy, encode};
 use super::write_atomic_bytes;
 use crate::{Error, Result};
 
@@ -65,7 +65,7 @@ fn encode_npz(arrays: &[(&str, &[usize], &[f32])]) -> std::io::Result<Vec<u8>> {
     for (name, shape, data) in arrays {
         let zip = npz.zip_writer();
         zip.start_file(npyz::npz::file_name_from_array_name(name), options)?;
-        encode_f32(&mut *zip, shape, data)?;
+        encode(&mut *zip, shape, data)?;
     }
     let cursor = npz.zip_writer().finish()?;
     Ok(cursor.into_inner())
