@@ -160,6 +160,34 @@ fn wgpu_device(index: Option<usize>) -> Result<Device> {
     Ok(d)
 }
 
+/// Pins glibc's allocator thresholds at the values a long training process reaches anyway, and
+/// says what it did. Call it first thing in `main`, before other threads exist; the `deformnet`
+/// binary and the benchmarks do, and a downstream app that trains or runs the network in a loop
+/// should too.
+///
+/// glibc serves blocks above `M_MMAP_THRESHOLD` (128 KiB at start, raised by each free of an
+/// mmapped block) with fresh `mmap`s and returns heap tops above `M_TRIM_THRESHOLD` to the
+/// system, so until both have risen every multi-hundred-KiB tensor is page-faulted and zeroed
+/// anew: the same FFD step measured 1.06 or 0.75 ms depending on what ran before it. Fixing them
+/// at 64 MiB / 512 MiB gives the steady state from the first step. A no-op elsewhere than glibc.
+pub fn pin_allocator_thresholds() -> &'static str {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        unsafe extern "C" {
+            fn mallopt(param: i32, value: i32) -> i32;
+        }
+        const M_TRIM_THRESHOLD: i32 = -1;
+        const M_MMAP_THRESHOLD: i32 = -3;
+        // SAFETY: plain glibc calls with valid parameters.
+        let ok = unsafe { mallopt(M_MMAP_THRESHOLD, 64 << 20) == 1 && mallopt(M_TRIM_THRESHOLD, 512 << 20) == 1 };
+        if ok { "glibc, mmap threshold 64 MiB, trim threshold 512 MiB" } else { "glibc defaults (mallopt refused)" }
+    }
+    #[cfg(not(all(target_os = "linux", target_env = "gnu")))]
+    {
+        "system allocator defaults"
+    }
+}
+
 /// Threads rayon (and so the CPU backends) use.
 pub fn cpu_threads() -> usize {
     rayon::current_num_threads()

@@ -10,6 +10,7 @@ mod progress;
 mod retrieval;
 mod synth;
 mod tensors;
+mod train;
 
 use std::process::ExitCode;
 
@@ -81,6 +82,8 @@ pub enum Command {
     Synth(synth::SynthArgs),
     /// Precompute surface samples, voxels and FFD bases of every shape into a cache folder.
     Prepare(prepare::PrepareArgs),
+    /// Train DeformNet (image + template -> FFD offsets) with retrieved templates; resumable.
+    Train(train::TrainArgs),
     /// Train the retrieval embedding (Inception trunk, lifted structured loss) on rendered views.
     TrainRetrieval(retrieval::TrainRetrievalArgs),
     /// Embed the views of a split's shapes and write the retrieval index beside the checkpoint.
@@ -102,6 +105,7 @@ pub fn main() -> ExitCode {
         Command::Demo(a) => demo::run(&cli.global, a),
         Command::Synth(a) => synth::run(&cli.global, a),
         Command::Prepare(a) => prepare::run(&cli.global, a),
+        Command::Train(a) => train::run(&cli.global, a),
         Command::TrainRetrieval(a) => retrieval::train(&cli.global, a),
         Command::Index(a) => retrieval::index(&cli.global, a),
         Command::Retrieve(a) => retrieval::retrieve(&cli.global, a),

@@ -93,7 +93,7 @@ fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
 }
 
 /// The dataset's shapes with renderings and the split.
-fn scan(dataset: &DatasetArgs, split_file: Option<&Path>, bar: &Bar) -> Result<(ShapeIndex, Split)> {
+pub(super) fn scan(dataset: &DatasetArgs, split_file: Option<&Path>, bar: &Bar) -> Result<(ShapeIndex, Split)> {
     let options = IndexOptions {
         categories: dataset.categories(),
         require_mesh: false,
@@ -120,7 +120,7 @@ fn load_views(records: &[&ShapeRecord], side: Option<u32>, bar: &Bar) -> ViewSet
 }
 
 /// Every `n`-th record so that about `count` remain, spread over the (sorted) categories.
-fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
+pub(super) fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
     let stride = records.len().div_ceil(count.max(1)).max(1);
     records.into_iter().step_by(stride).collect()
 }

@@ -41,6 +41,11 @@ pub struct DeformNetConfig {
     pub skips: bool,
     #[config(default = 0.2)]
     pub negative_slope: f64,
+    /// The head's output is multiplied by this to give the offsets (in the template's units: shapes
+    /// have a unit diagonal). A tenth keeps the initial deformation small, so training starts
+    /// from the template, and lets the head's weights work at their usual scale.
+    #[config(default = 0.1)]
+    pub offset_scale: f64,
 }
 
 /// See [`DeformNetConfig`].
@@ -52,6 +57,7 @@ pub struct DeformNet {
     pub decoder: UNetDecoder,
     pub head: FfdHead,
     negative_slope: f64,
+    offset_scale: f64,
 }
 
 impl DeformNetConfig {
@@ -90,6 +96,9 @@ impl DeformNetConfig {
     pub fn validate(&self) -> crate::Result<()> {
         self.image.validate()?;
         let bad = |m: String| Err(Error::InvalidArgument(format!("DeformNetConfig: {m}")));
+        if !(self.offset_scale.is_finite() && self.offset_scale > 0.0) {
+            return bad(format!("offset_scale must be finite and positive, got {}", self.offset_scale));
+        }
         if self.image_feature == 0 || self.bottleneck == 0 || self.lattice_size < 2 {
             return bad(format!(
                 "image_feature {} and bottleneck {} must be positive, lattice_size {} at least 2",
@@ -157,6 +166,7 @@ impl DeformNetConfig {
             decoder,
             head: FfdHeadConfig::new(last).with_downsample(self.decoder_size() / self.lattice_size).init(device),
             negative_slope: self.negative_slope,
+            offset_scale: self.offset_scale,
         })
     }
 }
@@ -174,7 +184,7 @@ impl DeformNet {
         let z = leaky_relu(self.image_fc.forward(self.trunk.forward(images)), self.negative_slope);
         let levels = self.voxels.forward(voxels);
         let fused = fuse_tiled(levels.last, z);
-        self.head.forward(self.decoder.forward(fused, &levels.skips))
+        self.head.forward(self.decoder.forward(fused, &levels.skips)).mul_scalar(self.offset_scale)
     }
 }
 

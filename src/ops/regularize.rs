@@ -27,7 +27,7 @@ use crate::Error;
 /// smaller one for the offsets DeformNet predicts on unit-diagonal shapes (|D| ~ 0.05..0.1 gives
 /// |D_a - D_b|^2 ~ 0.01 against mean |D| ~ 0.05) and only grows for jagged fields, which are what
 /// it is there to penalise (crossing faces in deformed meshes, paper Sec. 4.3).
-#[derive(Config, Debug)]
+#[derive(Config, Debug, PartialEq)]
 pub struct DeformRegularizerConfig {
     /// Weight of the mean absolute offset.
     #[config(default = 0.05)]

@@ -187,6 +187,29 @@ impl CheckpointStore {
         Ok(Restored { model, optimizer, scheduler, state, path })
     }
 
+    /// Only the weights of the checkpoint at `step`, into `model` (for evaluation and export).
+    pub fn load_model<M: Module>(&self, step: u64, model: M) -> Result<M> {
+        let file = self.path_of(step).join(MODEL_FILE);
+        if !self.path_of(step).join(STATE_FILE).is_file() {
+            return Err(Error::InvalidArgument(format!(
+                "{} is not a complete checkpoint",
+                self.path_of(step).display()
+            )));
+        }
+        model.try_load_file(&file).map_err(|e| Error::format(&file, format!("cannot load the weights: {e}")))
+    }
+
+    /// The best step recorded by the newest complete checkpoint, if its checkpoint still exists.
+    pub fn best_step(&self) -> Result<Option<u64>> {
+        let steps = self.steps()?;
+        let Some(&newest) = steps.last() else { return Ok(None) };
+        let state_path = self.path_of(newest).join(STATE_FILE);
+        let text = std::fs::read(&state_path).map_err(|e| Error::io(&state_path, e))?;
+        let state: LoopState = serde_json::from_slice(&text)
+            .map_err(|e| Error::format(&state_path, format!("not a checkpoint state: {e}")))?;
+        Ok(state.best.map(|b| b.step).filter(|s| steps.contains(s)))
+    }
+
     /// The newest checkpoint that loads. A damaged one (truncated file, foreign architecture) is
     /// reported through `progress.warn` and the one before it is tried. `Ok(None)` when there is none;
     /// an error only when checkpoints exist and none of them loads.

@@ -1,9 +1,14 @@
-//! Training infrastructure shared by the training loops: checkpoints that resume exactly, the run
+//! The training loops (DeformNet, the retrieval embedding) and what they share: checkpoints that resume exactly, the run
 //! folder's configuration record and metrics log.
 
 pub mod checkpoint;
+pub mod deformnet;
 pub mod retrieval;
 pub mod run_dir;
+pub mod session;
+pub mod validate;
 
 pub use checkpoint::{BestMetric, CheckpointStore, LoopState, Restored, RngState};
 pub use run_dir::{MetricsLog, record_config};
+pub use session::{Session, Start};
+pub use validate::{CategoryValidation, Validation, validate};

@@ -23,6 +23,8 @@ use crate::retrieval::augment::{AugmentConfig, augment};
 use crate::retrieval::{Embedder, MetricLoss, ViewSet, image_config, split_view_recall};
 use crate::{Error, Result};
 
+pub use super::session::{Session, Start};
+
 pub const TRAIN_STATE_FILE: &str = "train_state.json";
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
 
@@ -103,30 +105,6 @@ pub struct TrainState {
     /// Mean loss of the last steps before the checkpoint.
     pub recent_loss: f32,
     pub recalls: Vec<RecallPoint>,
-}
-
-/// Start a run afresh (the folder must not hold one) or continue the one in the folder.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Start {
-    Fresh,
-    Resume,
-}
-
-/// How one call of [`train_retrieval`] runs: how it starts, and when it stops early (with a
-/// checkpoint, to resume later) before the config's step count.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Session {
-    pub start: Start,
-    /// At most this many steps in this call.
-    pub max_steps: Option<usize>,
-    /// Stop after the first step that ends past this many seconds of this call.
-    pub max_seconds: Option<f64>,
-}
-
-impl Session {
-    pub fn to_end(start: Start) -> Self {
-        Session { start, max_steps: None, max_seconds: None }
-    }
 }
 
 /// Trains (or continues training) in `run` and returns the state at the end of this call. `heldout` views

@@ -49,6 +49,9 @@ pub fn record_config<C: Serialize>(run_dir: &Path, config: &C) -> Result<()> {
 
 fn differences(at: &str, found: &Value, wanted: &Value, out: &mut Vec<String>) {
     match (found, wanted) {
+        // serde_json's default float parsing may land one ulp off the value that was written.
+        (Value::Number(a), Value::Number(b))
+            if a.as_f64().zip(b.as_f64()).is_some_and(|(a, b)| (a - b).abs() <= 1e-12 * a.abs().max(b.abs())) => {}
         (Value::Object(f), Value::Object(w)) => {
             let mut keys: Vec<&String> = f.keys().chain(w.keys()).collect();
             keys.sort();

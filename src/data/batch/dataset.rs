@@ -144,6 +144,18 @@ impl ShapeViewDataset {
         Some(rng.random_range(0..t.renderings.len()))
     }
 
+    /// View `view` of target `index` preprocessed with `config` (another network's input size,
+    /// say), without the item's other arrays.
+    pub fn view_image(&self, index: usize, view: usize, config: &ImageConfig) -> Result<Vec<f32>> {
+        let t = self.targets.get(index).ok_or_else(|| {
+            Error::InvalidArgument(format!("item {index} out of range for a dataset of {} shapes", self.targets.len()))
+        })?;
+        let path = t.renderings.image_path(view).ok_or_else(|| {
+            Error::InvalidArgument(format!("{} has no view {view} ({} views)", t.key, t.renderings.len()))
+        })?;
+        Ok(load_view_image(&path, config)?.0)
+    }
+
     /// Loads item `index` for `epoch`: the drawn view (the next readable one if its image
     /// cannot be decoded), the sampler's template and the cached arrays.
     pub fn get(&self, index: usize, epoch: u64) -> Result<ShapeViewItem> {

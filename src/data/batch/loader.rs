@@ -83,12 +83,19 @@ impl ShapeViewLoader {
     /// out of its batch (warned and recorded in [`failures`](Self::failures)); a batch
     /// whose every item fails is an `Err`.
     pub fn epoch(&self, epoch: u64, device: &Device) -> EpochBatches {
+        self.epoch_from(epoch, 0, device)
+    }
+
+    /// The batches of `epoch` from batch `first` on (a resumed run's place in its epoch);
+    /// the earlier batches are not loaded.
+    pub fn epoch_from(&self, epoch: u64, first: usize, device: &Device) -> EpochBatches {
         let order = self.order(epoch);
         let b = self.config.batch_size;
         let mut chunks: Vec<Vec<usize>> = order.chunks(b).map(<[usize]>::to_vec).collect();
         if self.config.drop_last && chunks.last().is_some_and(|c| c.len() < b) {
             chunks.pop();
         }
+        chunks.drain(..first.min(chunks.len()));
         let (tx, rx) = sync_channel(self.config.prefetch.max(1));
         let dataset = Arc::clone(&self.dataset);
         let failures = Arc::clone(&self.failures);

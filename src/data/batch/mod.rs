@@ -11,4 +11,4 @@ pub use batcher::{Batcher, ShapeViewBatch, ShapeViewBatcher};
 pub use dataset::{DatasetConfig, ShapeViewDataset, ShapeViewItem};
 pub use image::{ImageConfig, load_view_image, preprocess_rgba};
 pub use loader::{EpochBatches, LoaderConfig, ShapeViewLoader};
-pub use template::{PairsTable, RandomSameCategory, TemplatePool, TemplateSampler};
+pub use template::{Mixture, PairsTable, RandomSameCategory, TemplatePool, TemplateSampler};

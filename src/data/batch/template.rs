@@ -159,6 +159,29 @@ impl TemplateSampler for PairsTable {
     }
 }
 
+/// Draws from `first` with probability `first_fraction` and from `second` otherwise, per
+/// `(target, epoch)`; when the drawn sampler has nothing for the target, the other one is asked.
+/// Used to mix retrieved templates with random ones of the same category while training.
+pub struct Mixture {
+    pub first: Box<dyn TemplateSampler>,
+    pub second: Box<dyn TemplateSampler>,
+    pub first_fraction: f64,
+    pub seed: u64,
+}
+
+impl TemplateSampler for Mixture {
+    fn choose(&self, target: &ShapeKey, pool: &TemplatePool, epoch: u64) -> Option<usize> {
+        let mut rng =
+            ChaCha8Rng::seed_from_u64(derive_seed(&[self.seed, epoch, target.stable_hash(), TEMPLATE_SALT ^ 1]));
+        let (a, b) = if rng.random_bool(self.first_fraction.clamp(0.0, 1.0)) {
+            (&self.first, &self.second)
+        } else {
+            (&self.second, &self.first)
+        };
+        a.choose(target, pool, epoch).or_else(|| b.choose(target, pool, epoch))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -198,6 +221,28 @@ mod tests {
         let car = ShapeKey::new(Category::Car, "car0");
         assert_eq!(sampler.choose(&car, &pool, 0), pool.position(&car));
         assert_eq!(sampler.choose(&ShapeKey::new(Category::Bench, "b"), &pool, 0), None);
+    }
+
+    #[test]
+    fn mixture_draws_each_sampler_at_its_fraction_and_falls_back() {
+        let pool = pool();
+        let target = ShapeKey::new(Category::Chair, "ch0");
+        let listed = ShapeKey::new(Category::Chair, "ch3");
+        let table = PairsTable::new(0, HashMap::from([(target.clone(), vec![listed.clone()])]));
+        let mix = Mixture {
+            first: Box::new(table),
+            second: Box::new(RandomSameCategory { seed: 1 }),
+            first_fraction: 0.75,
+            seed: 2,
+        };
+        let from_table = (0..4000).filter(|&e| mix.choose(&target, &pool, e) == pool.position(&listed)).count();
+        // ch3 comes from the table (3/4) or from the random draw among 3 chairs (1/4 * 1/3): 5/6.
+        let expect = 4000.0 * 5.0 / 6.0;
+        assert!((from_table as f64 - expect).abs() < 80.0, "{from_table} vs {expect}");
+        assert_eq!(mix.choose(&target, &pool, 9), mix.choose(&target, &pool, 9));
+        // A target the table does not list always gets the random draw.
+        let other = ShapeKey::new(Category::Chair, "ch1");
+        assert!((0..50).all(|e| mix.choose(&other, &pool, e).is_some_and(|i| pool.keys()[i] != other)));
     }
 
     #[test]

@@ -48,6 +48,37 @@ pub fn ffd_deform_grid(basis: Tensor<3>, lattice_points: Tensor<3>, offsets: Ten
     Ok(basis.matmul(lattice_points + flat))
 }
 
+/// [`ffd_deform_grid`] for templates whose points are known: `p' = p + basis D`, since
+/// `basis P = p` exactly (Bernstein polynomials reproduce linear functions, inside the
+/// lattice's box and outside it). The training batches carry the points and the basis but
+/// not the lattice, and this form needs one add instead of rebuilding `P`.
+///
+/// # Shapes
+/// - `points`: `[B, N, 3]` the template points the basis rows belong to
+/// - `basis`: `[B, N, C]`
+/// - `offsets`: `[B, l+1, m+1, n+1, 3]` indexed `[b, i, j, k, xyz]` with `(l+1)(m+1)(n+1) = C`
+/// - output: `[B, N, 3]`
+pub fn ffd_displace_grid(points: Tensor<3>, basis: Tensor<3>, offsets: Tensor<5>) -> Result<Tensor<3>> {
+    const OP: &str = "ffd_displace_grid";
+    let [b, ni, nj, nk, coords] = offsets.dims();
+    let [bb, n, c] = basis.dims();
+    if coords != 3 || points.dims() != [bb, n, 3] || bb != b || ni * nj * nk != c {
+        return Err(Error::shape(
+            OP,
+            format!(
+                "expected points [B, N, 3], basis [B, N, C] and offsets [B, l+1, m+1, n+1, 3] with (l+1)(m+1)(n+1) = C; \
+                 got points {:?}, basis {:?}, offsets {:?}",
+                points.dims(),
+                basis.dims(),
+                offsets.dims()
+            ),
+        ));
+    }
+    let flat = offsets.reshape([b, c, 3]);
+    check_same_device_and_dtype(OP, &[("points", &points), ("basis", &basis), ("offsets", &flat)])?;
+    Ok(points + basis.matmul(flat))
+}
+
 pub(super) fn check_inputs(
     op: &'static str,
     basis: &Tensor<3>,

@@ -22,7 +22,7 @@ mod basis;
 mod deform;
 
 pub use basis::FfdBasis;
-pub use deform::{ffd_deform, ffd_deform_grid};
+pub use deform::{ffd_deform, ffd_deform_grid, ffd_displace_grid};
 
 #[cfg(test)]
 mod tests;

@@ -2,7 +2,7 @@ use burn::tensor::{DType, Device, FloatDType, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-use super::{FfdBasis, ffd_deform, ffd_deform_grid};
+use super::{FfdBasis, ffd_deform, ffd_deform_grid, ffd_displace_grid};
 use crate::Error;
 use crate::geometry::{FfdLattice, TriMesh, Vec3};
 
@@ -141,6 +141,35 @@ fn matches_the_naive_triple_sum_for_degree_2_3_4_and_other_point_sets() {
         }
         assert_eq!(cpu.triangles(), mesh.triangles());
     }
+}
+
+/// `p + basis D` against the naive triple sum, for points inside and outside the box.
+#[test]
+fn displace_grid_matches_the_naive_triple_sum() {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let degree = [3, 3, 3];
+    let device = Device::flex();
+    let template = random_points(&mut rng, 50, -0.5, 0.5);
+    let lattice = FfdLattice::from_points(&template, degree).unwrap();
+    let points = random_points(&mut rng, 30, -0.6, 0.6);
+    let grid: Vec<Vec<Vec<[f64; 3]>>> = (0..4)
+        .map(|_| {
+            (0..4).map(|_| (0..4).map(|_| [0; 3].map(|_| rng.random_range(-0.2..0.2f32) as f64)).collect()).collect()
+        })
+        .collect();
+    let flat: Vec<f32> = grid.iter().flatten().flatten().flatten().map(|&v| v as f32).collect();
+    let basis = FfdBasis::new(&lattice, &points, &device).unwrap();
+    let p = Tensor::<3>::from_data(TensorData::new(points.as_flattened().to_vec(), [1, 30, 3]), &device);
+    let d = Tensor::<5>::from_data(TensorData::new(flat, [1, 4, 4, 4, 3]), &device);
+    let out = to_vec(ffd_displace_grid(p.clone(), basis.basis().clone(), d.clone()).unwrap());
+    for (n, q) in points.iter().enumerate() {
+        let want = crate::geometry::ffd_lattice_naive(&lattice.bbox, degree, &grid, *q);
+        for a in 0..3 {
+            assert!((f64::from(out[n * 3 + a]) - want[a]).abs() < 1e-5, "point {n}: {} vs {}", out[n * 3 + a], want[a]);
+        }
+    }
+    let e = ffd_displace_grid(p, basis.basis().clone(), d.narrow(1, 0, 3)).unwrap_err().to_string();
+    assert!(e.contains("ffd_displace_grid") && e.contains("[1, 3, 4, 4, 3]"), "{e}");
 }
 
 /// f64 tensors on ndarray for finite differences.

@@ -1,0 +1,255 @@
+//! `deformnet train`: DeformNet on a dataset and its cache, with retrieved templates.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use deformnet::data::batch::{
+    DatasetConfig, ImageConfig, Mixture, RandomSameCategory, ShapeViewDataset, TemplatePool, TemplateSampler,
+};
+use deformnet::data::cache::ShapeCache;
+use deformnet::data::{ShapeKey, ShapeRecord, Subset, summarize_skipped};
+use deformnet::model::DeformNetConfig;
+use deformnet::progress::Progress;
+use deformnet::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
+use deformnet::train::deformnet::{DeformTrainConfig, TemplateChoice, TrainData, train_deformnet};
+use deformnet::train::run_dir::CONFIG_FILE;
+use deformnet::train::{Session, Start};
+use deformnet::{Error, Result};
+
+use super::GlobalArgs;
+use super::prepare::DatasetArgs;
+use super::progress::Bar;
+use super::retrieval::{scan, spread};
+
+#[derive(Debug, clap::Args)]
+pub struct TrainArgs {
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    /// Cache folder made by `deformnet prepare`.
+    #[arg(long)]
+    pub cache: PathBuf,
+    #[arg(long)]
+    pub split_file: Option<PathBuf>,
+    /// Network: `small`, `paper` or a JSON file of a DeformNetConfig.
+    #[arg(long, default_value = "small")]
+    pub config: String,
+    /// Total steps of the run (a resumed run continues to this count).
+    #[arg(long, default_value_t = 10_000)]
+    pub steps: u64,
+    /// New run folder.
+    #[arg(long, required_unless_present = "resume", conflicts_with = "resume")]
+    pub out: Option<PathBuf>,
+    /// Continue the run in this folder (its config.json is used) up to --steps.
+    #[arg(long)]
+    pub resume: Option<PathBuf>,
+    /// A `train-retrieval` run with the index of the train split: templates are drawn from the
+    /// 5 nearest shapes of each image.
+    #[arg(long, required_unless_present_any = ["no_retrieval", "resume"])]
+    pub retrieval: Option<PathBuf>,
+    /// Random same-category templates instead of retrieved ones (the paper's "No Rtrv").
+    #[arg(long, conflicts_with = "retrieval")]
+    pub no_retrieval: bool,
+    /// With --retrieval: this fraction of the training draws is a random shape of the category
+    /// instead (validation always uses retrieved templates).
+    #[arg(long, default_value_t = 0.0)]
+    pub random_templates: f64,
+    /// Without the U-Net's skip connections (the ablation).
+    #[arg(long)]
+    pub no_skips: bool,
+    /// Without the offset regularizers (the ablation).
+    #[arg(long)]
+    pub no_regularization: bool,
+    #[arg(long, default_value_t = 16)]
+    pub batch: usize,
+    /// Adam's rate before the decay step.
+    #[arg(long, default_value_t = 5e-4)]
+    pub lr: f64,
+    /// The rate after the decay step.
+    #[arg(long, default_value_t = 5e-5)]
+    pub final_lr: f64,
+    /// Step of the decay (default: the paper's 20k, or 3/4 of a shorter run).
+    #[arg(long)]
+    pub decay_step: Option<usize>,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    #[arg(long, default_value_t = 500)]
+    pub validate_every: usize,
+    #[arg(long, default_value_t = 500)]
+    pub checkpoint_every: usize,
+    /// Held-out (test split) shapes of the periodic validation, spread over the categories.
+    #[arg(long, default_value_t = 200)]
+    pub val_shapes: usize,
+    /// Stop (with a checkpoint, resumable) after this many minutes.
+    #[arg(long)]
+    pub max_minutes: Option<f64>,
+}
+
+fn net_config(spec: &str) -> Result<DeformNetConfig> {
+    match spec {
+        "small" => Ok(DeformNetConfig::small()),
+        "paper" => Ok(DeformNetConfig::paper()),
+        file => {
+            let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
+            let c: DeformNetConfig = serde_json::from_str(&text)
+                .map_err(|e| Error::format(file, format!("not a DeformNet network config: {e}")))?;
+            c.validate().map_err(|e| e.in_file(file))?;
+            Ok(c)
+        }
+    }
+}
+
+fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
+    let mut model = net_config(&a.config)?;
+    if a.no_skips {
+        model.skips = false;
+    }
+    let templates = match &a.retrieval {
+        Some(r) if !a.no_retrieval => {
+            TemplateChoice::Retrieval { index: r.display().to_string(), random_fraction: a.random_templates }
+        }
+        _ => TemplateChoice::RandomSameCategory,
+    };
+    let mut c = DeformTrainConfig::paper(model, templates, a.steps as usize);
+    if a.no_regularization {
+        c.regularizer = c.regularizer.with_l1_weight(0.0).with_smoothness_weight(0.0);
+    }
+    c.batch_size = a.batch;
+    c.learning_rate = a.lr;
+    c.final_learning_rate = a.final_lr;
+    if let Some(d) = a.decay_step {
+        c.decay_step = d;
+    }
+    c.seed = a.seed;
+    c.validate_every = a.validate_every;
+    c.checkpoint_every = a.checkpoint_every;
+    c.validate()?;
+    Ok(c)
+}
+
+/// Each record's image embedding (of the view `dataset` draws for it in epoch 0) as a query.
+fn image_queries(embedder: &Embedder, dataset: &ShapeViewDataset) -> Result<Vec<(ShapeKey, Vec<f32>)>> {
+    let config = embedder.image_config();
+    let mut queries = Vec::with_capacity(dataset.len());
+    for i in 0..dataset.len() {
+        let key = dataset.key(i).cloned().expect("in range");
+        let view = dataset.drawn_view(i, 0).unwrap_or(0);
+        let image = dataset.view_image(i, view, &config)?;
+        queries.push((key, embedder.embed_inputs(&[image])?));
+    }
+    Ok(queries)
+}
+
+/// The datasets with their template samplers.
+fn datasets(
+    a: &TrainArgs,
+    config: &DeformTrainConfig,
+    device: &burn::tensor::Device,
+    bar: &Arc<Bar>,
+) -> Result<TrainData> {
+    let (index, split) = scan(&a.dataset, a.split_file.as_deref(), bar.as_ref())?;
+    let cache = ShapeCache::open(&a.cache)?;
+    let train = split.select(&index, Subset::Train);
+    let test = spread(split.select(&index, Subset::Test), a.val_shapes);
+    let (pool, skipped) = TemplatePool::cached(&train, &cache);
+    report_skipped("template", &skipped);
+    let image = ImageConfig { size: config.model.image_size() as u32, ..ImageConfig::default() };
+    let data_config = DatasetConfig { image, dense_targets: false, seed: config.seed };
+    let progress: Arc<dyn Progress + Send + Sync> = bar.clone();
+    let build =
+        |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<Arc<ShapeViewDataset>> {
+            let (d, skipped) = ShapeViewDataset::new(
+                records,
+                cache.clone(),
+                pool.clone(),
+                sampler,
+                DatasetConfig { seed, ..data_config },
+                progress.clone(),
+            )?;
+            report_skipped("target", &skipped);
+            Ok(Arc::new(d))
+        };
+    let random = |seed| Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
+    // Validation draws its own fixed views (seed + 1) so they are not the first epoch's.
+    let val_seed = config.seed + 1;
+    let (train_set, validation) = match &config.templates {
+        TemplateChoice::RandomSameCategory => {
+            (build(&train, random(config.seed), config.seed)?, { build(&test, random(val_seed), val_seed)? })
+        }
+        TemplateChoice::Retrieval { index: run, random_fraction } => {
+            let run = Path::new(run);
+            let retrieval = RetrievalIndex::load(run)?;
+            let embedder = Embedder::load(run, device)?;
+            let sampler = RetrievalSampler::for_index(&retrieval, RETRIEVAL_CANDIDATES, config.seed)?;
+            let sampler: Box<dyn TemplateSampler> = if *random_fraction > 0.0 {
+                Box::new(Mixture {
+                    first: Box::new(sampler),
+                    second: random(config.seed),
+                    first_fraction: 1.0 - random_fraction,
+                    seed: config.seed,
+                })
+            } else {
+                Box::new(sampler)
+            };
+            let train_set = build(&train, sampler, config.seed)?;
+            // The validation targets are not in the index: query with the image they are shown.
+            let probe = build(&test, random(val_seed), val_seed)?;
+            let queries = image_queries(&embedder, &probe)?;
+            let sampler = RetrievalSampler::new(&retrieval, &queries, RETRIEVAL_CANDIDATES, val_seed)?;
+            (train_set, build(&test, Box::new(sampler), val_seed)?)
+        }
+    };
+    Ok(TrainData { train: train_set, validation: (!validation.is_empty()).then_some(validation) })
+}
+
+fn report_skipped(what: &str, skipped: &[deformnet::data::Skipped]) {
+    for line in summarize_skipped(skipped, 10) {
+        eprintln!("skipped {what} {line}");
+    }
+}
+
+pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
+    let (run, start) = match (&a.resume, &a.out) {
+        (Some(r), _) => (r.clone(), Start::Resume),
+        (None, Some(o)) => (o.clone(), Start::Fresh),
+        (None, None) => return Err(Error::InvalidArgument("give a run folder to write or to resume".into())),
+    };
+    let config = match start {
+        Start::Fresh => fresh_config(&a)?,
+        Start::Resume => {
+            let path = run.join(CONFIG_FILE);
+            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+            serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not a DeformNet run: {e}")))?
+        }
+    };
+    let device = global.device()?;
+    let bar = Arc::new(Bar::new());
+    let data = datasets(&a, &config, &device, &bar)?;
+    println!(
+        "training on {} shapes, validating on {} (templates: {:?}); run {}",
+        data.train.len(),
+        data.validation.as_ref().map_or(0, |v| v.len()),
+        config.templates,
+        run.display()
+    );
+    let session = Session { start, max_steps: None, max_seconds: a.max_minutes.map(|m| m * 60.0) };
+    let t = Instant::now();
+    let report = train_deformnet(&data, &config, a.steps, &run, session, &device, bar.as_ref())?;
+    println!("step {} after {:.1} s ({} skipped steps)", report.step, t.elapsed().as_secs_f64(), report.skipped_steps);
+    if let Some(v) = &report.last_validation {
+        println!(
+            "validation: chamfer {:.5} vs undeformed template {:.5} ({:.3}x) on {} shapes",
+            v.chamfer, v.template_chamfer, v.ratio, v.items
+        );
+        for c in &v.per_category {
+            println!(
+                "  {:<8} {:.5} vs {:.5} ({:.3}x, {} shapes)",
+                c.category, c.chamfer, c.template_chamfer, c.ratio, c.items
+            );
+        }
+    }
+    if let Some(b) = report.best {
+        println!("best validation chamfer {:.5} at step {}", b.value, b.step);
+    }
+    Ok(())
+}

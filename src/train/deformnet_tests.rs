@@ -1,0 +1,185 @@
+use std::sync::Arc;
+
+use burn::tensor::Distribution;
+
+use super::*;
+use crate::data::batch::{DatasetConfig, ImageConfig, RandomSameCategory, TemplatePool};
+use crate::data::cache::{ExistingFiles, PrepareConfig, ShapeCache, prepare_cache};
+use crate::data::synth::{SynthConfig, write_synthetic};
+use crate::data::{Category, IndexOptions, ShapeIndex, Split, Subset};
+use crate::model::inception::InceptionTrunkConfig;
+use crate::ops::host::read_vec;
+use crate::progress::NoProgress;
+
+/// A network small enough to train in a test.
+fn tiny() -> DeformNetConfig {
+    DeformNetConfig::new(InceptionTrunkConfig::small(), 8, vec![4, 8, 8], vec![2, 2, 2], 8, vec![8, 4])
+}
+
+/// A synthetic dataset of chairs and cars (4 each, 2 views), its cache with 128 points per
+/// shape, and datasets of the train and test splits with random same-category templates.
+struct Fixture {
+    _dir: tempfile::TempDir,
+    data: TrainData,
+}
+
+fn fixture() -> Fixture {
+    let dir = tempfile::tempdir().unwrap();
+    let synth = SynthConfig {
+        per_category: 4,
+        views: 2,
+        categories: vec![Category::Chair, Category::Car],
+        ..SynthConfig::default()
+    };
+    let summary = write_synthetic(dir.path().join("synth"), &synth, &NoProgress).unwrap();
+    let index = ShapeIndex::scan(&summary.roots, &IndexOptions::default(), &NoProgress).unwrap();
+    let prepare = PrepareConfig { sparse_points: 128, dense_points: 256, ..PrepareConfig::default() };
+    let cache = ShapeCache::create(dir.path().join("cache"), &prepare, ExistingFiles::Reuse).unwrap();
+    prepare_cache(&index, &cache, ExistingFiles::Reuse, &NoProgress).unwrap();
+    let split = Split::r2n2(&index, 0.75).unwrap();
+    let train = split.select(&index, Subset::Train);
+    let (pool, _) = TemplatePool::cached(&train, &cache);
+    let config =
+        DatasetConfig { image: ImageConfig { size: 64, ..ImageConfig::default() }, dense_targets: false, seed: 3 };
+    let dataset = |records: &[&crate::data::ShapeRecord]| {
+        let sampler = Box::new(RandomSameCategory { seed: 1 });
+        let (d, skipped) =
+            ShapeViewDataset::new(records, cache.clone(), pool.clone(), sampler, config, Arc::new(NoProgress)).unwrap();
+        assert!(skipped.is_empty(), "{skipped:?}");
+        Arc::new(d)
+    };
+    let train_set = dataset(&train);
+    let validation = dataset(&split.select(&index, Subset::Test));
+    Fixture { _dir: dir, data: TrainData { train: train_set, validation: Some(validation) } }
+}
+
+fn config() -> DeformTrainConfig {
+    let mut c = DeformTrainConfig::paper(tiny(), TemplateChoice::RandomSameCategory, 8);
+    c.batch_size = 2;
+    c.decay_step = 4; // the rate drops inside the resumed part
+    c.log_every = 2;
+    c.validate_every = 4;
+    c.checkpoint_every = 0;
+    c
+}
+
+fn weights(model: &DeformNet) -> Vec<f32> {
+    let mut w: Vec<f32> = read_vec("test", model.head.conv.weight.val()).unwrap();
+    w.extend(read_vec::<f32, 2, _>("test", model.image_fc.weight.val()).unwrap());
+    w
+}
+
+#[test]
+fn paper_regularizer_scales_lambda_to_mean_reductions() {
+    let r = paper_regularizer(1024, 4);
+    assert!((r.l1_weight - 0.05 * 192.0 / 1024.0).abs() < 1e-12, "{r:?}");
+    assert!((r.smoothness_weight - 0.05 * 144.0 / 1024.0).abs() < 1e-12, "{r:?}");
+}
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target)
+        } else {
+            std::fs::copy(e.path(), target).map(|_| ()).unwrap()
+        }
+    }
+}
+
+/// A run resumed from its step-5 checkpoint ends where the run that never stopped ends (the
+/// rate drops at step 4, an epoch ends every 3 steps, a validation runs at step 4). The resumed
+/// copy starts from the checkpoint alone, so the comparison does not depend on the seeded
+/// initialization (other tests seed the same global generator in parallel).
+#[test]
+fn a_resumed_run_equals_one_that_never_stopped() {
+    let f = fixture();
+    let device = Device::flex();
+    let mut c = config();
+    c.checkpoint_every = 5;
+    let straight = tempfile::tempdir().unwrap();
+    let r =
+        train_deformnet(&f.data, &c, 8, straight.path(), Session::to_end(Start::Fresh), &device, &NoProgress).unwrap();
+    assert_eq!((r.step, r.skipped_steps), (8, 0));
+    let v = r.last_validation.expect("validated at the end");
+    assert_eq!(v.items, f.data.validation.as_ref().unwrap().len());
+    assert!(v.chamfer.is_finite() && v.template_chamfer > 0.0, "{v:?}");
+    let (a, _, step) = load_trained(straight.path(), Some(8), &device).unwrap();
+    assert_eq!(step, 8);
+    assert_ne!(weights(&c.model.init(&device).unwrap()), weights(&a), "training moved the weights");
+
+    let resumed = tempfile::tempdir().unwrap();
+    std::fs::copy(straight.path().join("config.json"), resumed.path().join("config.json")).unwrap();
+    std::fs::copy(straight.path().join("metrics.jsonl"), resumed.path().join("metrics.jsonl")).unwrap();
+    let ck = |run: &std::path::Path| run.join("checkpoints").join("step-00000005");
+    copy_dir(&ck(straight.path()), &ck(resumed.path()));
+    let again = train_deformnet(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Fresh), &device, &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(again.contains("already holds a training run"), "{again}");
+    let r =
+        train_deformnet(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Resume), &device, &NoProgress).unwrap();
+    assert_eq!(r.step, 8);
+    let (b, _, _) = load_trained(resumed.path(), Some(8), &device).unwrap();
+    let (wa, wb) = (weights(&a), weights(&b));
+    let worst = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-6, "resumed weights differ by {worst}");
+
+    // The log tells one story: the straight run's lines after step 5 were dropped and rewritten.
+    let log = std::fs::read_to_string(resumed.path().join("metrics.jsonl")).unwrap();
+    let rows: Vec<serde_json::Value> = log.lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let steps = |kind: &str| -> Vec<u64> {
+        rows.iter().filter(|r| r["kind"] == kind).map(|r| r["step"].as_u64().unwrap()).collect()
+    };
+    assert_eq!(steps("train"), [2, 4, 6, 8]);
+    assert_eq!(steps("validation"), [4, 8]);
+
+    // A call that stops early leaves a checkpoint at its last step.
+    let short = tempfile::tempdir().unwrap();
+    let first = Session { start: Start::Fresh, max_steps: Some(3), max_seconds: None };
+    assert_eq!(train_deformnet(&f.data, &c, 8, short.path(), first, &device, &NoProgress).unwrap().step, 3);
+    assert_eq!(CheckpointStore::new(short.path(), 1).unwrap().steps().unwrap(), [3]);
+
+    // Resuming with another network names the difference.
+    let mut other = c.clone();
+    other.model.bottleneck = 6;
+    let e = train_deformnet(&f.data, &other, 9, short.path(), Session::to_end(Start::Resume), &device, &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("model.bottleneck: 8 vs 6"), "{e}");
+}
+
+/// A few hundred steps on one fixed batch bring the Chamfer loss below a quarter of its start.
+/// The targets are the templates moved by a known lattice deformation, so that a perfect
+/// answer exists (a synthetic chair's legs are not an FFD of another chair's).
+#[test]
+fn overfitting_one_batch_lowers_the_chamfer_below_a_quarter() {
+    let f = fixture();
+    let device = Device::flex().autodiff();
+    let mut c = config();
+    c.learning_rate = 5e-3;
+    let loader = ShapeViewLoader::new(
+        Arc::clone(&f.data.train),
+        LoaderConfig { batch_size: 4, shuffle: false, seed: 0, drop_last: false, prefetch: 1 },
+    )
+    .unwrap();
+    let mut batch = loader.epoch(0, &device).next().unwrap().unwrap();
+    device.seed(0);
+    let truth = Tensor::<5>::random([4, 4, 4, 4, 3], Distribution::Uniform(-0.08, 0.08), &device.clone().inner());
+    let moved = ffd_displace_grid(batch.template_points.clone().inner(), batch.template_basis.clone().inner(), truth);
+    batch.target_points = Tensor::from_inner(moved.unwrap());
+    let mut model = c.model.init(&device).unwrap();
+    let mut optimizer = c.optimizer();
+    let mut curve = Vec::new();
+    for step in 0..500 {
+        let loss = step_loss(&model, batch.clone(), &c).unwrap();
+        if step % 50 == 0 {
+            curve.push(read_scalar("test", loss.chamfer.clone()).unwrap());
+        }
+        let grads = GradientsParams::from_grads(loss.total.backward(), &model);
+        model = optimizer.step(c.learning_rate, model, grads);
+    }
+    let end = read_scalar("test", step_loss(&model, batch, &c).unwrap().chamfer).unwrap();
+    assert!(end < 0.25 * curve[0], "chamfer every 50 steps {curve:?}, then {end}");
+}
