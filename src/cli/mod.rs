@@ -2,6 +2,7 @@
 
 mod demo;
 mod distance;
+mod eval;
 mod file_tree;
 mod geometry;
 mod info;
@@ -84,6 +85,8 @@ pub enum Command {
     Prepare(prepare::PrepareArgs),
     /// Train DeformNet (image + template -> FFD offsets) with retrieved templates; resumable.
     Train(train::TrainArgs),
+    /// The paper's Table 1 (Ours, Rtrv, No Rtrv: CD, EMD, F-scores) for a trained run, as results.json and report.md.
+    Eval(eval::EvalArgs),
     /// Train the retrieval embedding (Inception trunk, lifted structured loss) on rendered views.
     TrainRetrieval(retrieval::TrainRetrievalArgs),
     /// Embed the views of a split's shapes and write the retrieval index beside the checkpoint.
@@ -106,6 +109,7 @@ pub fn main() -> ExitCode {
         Command::Synth(a) => synth::run(&cli.global, a),
         Command::Prepare(a) => prepare::run(&cli.global, a),
         Command::Train(a) => train::run(&cli.global, a),
+        Command::Eval(a) => eval::run(&cli.global, a),
         Command::TrainRetrieval(a) => retrieval::train(&cli.global, a),
         Command::Index(a) => retrieval::index(&cli.global, a),
         Command::Retrieve(a) => retrieval::retrieve(&cli.global, a),

@@ -8,7 +8,7 @@ use deformnet::data::batch::{
     DatasetConfig, ImageConfig, Mixture, RandomSameCategory, ShapeViewDataset, TemplatePool, TemplateSampler,
 };
 use deformnet::data::cache::ShapeCache;
-use deformnet::data::{ShapeKey, ShapeRecord, Subset, summarize_skipped};
+use deformnet::data::{ShapeRecord, Subset, summarize_skipped};
 use deformnet::model::DeformNetConfig;
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
@@ -127,19 +127,6 @@ fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
     Ok(c)
 }
 
-/// Each record's image embedding (of the view `dataset` draws for it in epoch 0) as a query.
-fn image_queries(embedder: &Embedder, dataset: &ShapeViewDataset) -> Result<Vec<(ShapeKey, Vec<f32>)>> {
-    let config = embedder.image_config();
-    let mut queries = Vec::with_capacity(dataset.len());
-    for i in 0..dataset.len() {
-        let key = dataset.key(i).cloned().expect("in range");
-        let view = dataset.drawn_view(i, 0).unwrap_or(0);
-        let image = dataset.view_image(i, view, &config)?;
-        queries.push((key, embedder.embed_inputs(&[image])?));
-    }
-    Ok(queries)
-}
-
 /// The datasets with their template samplers.
 fn datasets(
     a: &TrainArgs,
@@ -157,7 +144,7 @@ fn datasets(
     let data_config = DatasetConfig { image, dense_targets: false, seed: config.seed };
     let progress: Arc<dyn Progress + Send + Sync> = bar.clone();
     let build =
-        |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<Arc<ShapeViewDataset>> {
+        |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<ShapeViewDataset> {
             let (d, skipped) = ShapeViewDataset::new(
                 records,
                 cache.clone(),
@@ -167,14 +154,14 @@ fn datasets(
                 progress.clone(),
             )?;
             report_skipped("target", &skipped);
-            Ok(Arc::new(d))
+            Ok(d)
         };
     let random = |seed| Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
     // Validation draws its own fixed views (seed + 1) so they are not the first epoch's.
     let val_seed = config.seed + 1;
     let (train_set, validation) = match &config.templates {
         TemplateChoice::RandomSameCategory => {
-            (build(&train, random(config.seed), config.seed)?, { build(&test, random(val_seed), val_seed)? })
+            (build(&train, random(config.seed), config.seed)?, build(&test, random(val_seed), val_seed)?)
         }
         TemplateChoice::Retrieval { index: run, random_fraction } => {
             let run = Path::new(run);
@@ -194,12 +181,12 @@ fn datasets(
             let train_set = build(&train, sampler, config.seed)?;
             // The validation targets are not in the index: query with the image they are shown.
             let probe = build(&test, random(val_seed), val_seed)?;
-            let queries = image_queries(&embedder, &probe)?;
-            let sampler = RetrievalSampler::new(&retrieval, &queries, RETRIEVAL_CANDIDATES, val_seed)?;
-            (train_set, build(&test, Box::new(sampler), val_seed)?)
+            let sampler = RetrievalSampler::for_images(&retrieval, &embedder, &probe, 0, val_seed)?;
+            (train_set, probe.with_sampler(Box::new(sampler)))
         }
     };
-    Ok(TrainData { train: train_set, validation: (!validation.is_empty()).then_some(validation) })
+    let validation = (!validation.is_empty()).then(|| Arc::new(validation));
+    Ok(TrainData { train: Arc::new(train_set), validation })
 }
 
 fn report_skipped(what: &str, skipped: &[deformnet::data::Skipped]) {

@@ -3,7 +3,8 @@ use std::collections::HashMap;
 use super::index::{RetrievalIndex, Search};
 use crate::Result;
 use crate::data::ShapeKey;
-use crate::data::batch::{PairsTable, TemplatePool, TemplateSampler};
+use super::embed::Embedder;
+use crate::data::batch::{PairsTable, ShapeViewDataset, TemplatePool, TemplateSampler};
 
 /// Candidates kept per target, as in DeformNet (the 5 nearest shapes).
 pub const RETRIEVAL_CANDIDATES: usize = 5;
@@ -27,6 +28,29 @@ impl RetrievalSampler {
             pairs.insert(target.clone(), hits.into_iter().map(|h| h.key).collect());
         }
         Ok(RetrievalSampler { table: PairsTable::new(seed, pairs) })
+    }
+
+    /// DeformNet's test-time choice for `dataset`'s items: each target queried with the image of
+    /// the view the dataset draws for it in `epoch` (targets need not be in the index).
+    pub fn for_images(
+        index: &RetrievalIndex,
+        embedder: &Embedder,
+        dataset: &ShapeViewDataset,
+        epoch: u64,
+        seed: u64,
+    ) -> Result<Self> {
+        let config = embedder.image_config();
+        let mut keys = Vec::with_capacity(dataset.len());
+        let mut images = Vec::with_capacity(dataset.len());
+        for i in 0..dataset.len() {
+            keys.push(dataset.key(i).cloned().expect("in range"));
+            images.push(dataset.view_image(i, dataset.drawn_view(i, epoch).unwrap_or(0), &config)?);
+        }
+        let embeddings = embedder.embed_inputs(&images)?;
+        let dim = embedder.config().dim;
+        let queries: Vec<(ShapeKey, Vec<f32>)> =
+            keys.into_iter().zip(embeddings.chunks_exact(dim)).map(|(k, e)| (k, e.to_vec())).collect();
+        Self::new(index, &queries, RETRIEVAL_CANDIDATES, seed)
     }
 
     /// Every shape of the index as a target, queried with its own key.

@@ -107,6 +107,12 @@ impl ShapeViewDataset {
         ))
     }
 
+    /// The same targets with another template sampler (e.g. one built from this dataset's images).
+    pub fn with_sampler(mut self, sampler: Box<dyn TemplateSampler>) -> Self {
+        self.sampler = sampler;
+        self
+    }
+
     pub fn len(&self) -> usize {
         self.targets.len()
     }

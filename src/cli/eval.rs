@@ -1,0 +1,141 @@
+//! `deformnet eval`: the paper's Table 1 for a trained run on a dataset's test split, as
+//! `results.json` and `report.md`.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use deformnet::data::batch::{DatasetConfig, ImageConfig, ShapeViewDataset, TemplatePool, TemplateSampler};
+use deformnet::data::cache::ShapeCache;
+use deformnet::data::{ShapeRecord, Subset};
+use deformnet::eval::{EvalModels, EvalOptions, evaluate_reconstruction, table1_markdown};
+use deformnet::progress::Progress;
+use deformnet::retrieval::{Embedder, RetrievalIndex};
+use deformnet::train::deformnet::{TemplateChoice, load_trained};
+use deformnet::{Error, Result};
+
+use super::GlobalArgs;
+use super::prepare::DatasetArgs;
+use super::progress::Bar;
+use super::retrieval::{scan, spread};
+
+#[derive(Debug, clap::Args)]
+pub struct EvalArgs {
+    /// A `deformnet train` run (its best checkpoint, else its newest).
+    #[arg(long)]
+    pub checkpoint: PathBuf,
+    /// A run trained with `--no-retrieval`, for the No Rtrv column.
+    #[arg(long)]
+    pub no_retrieval_checkpoint: Option<PathBuf>,
+    /// The retrieval run (embedding and train index); default: the one the run was trained with.
+    #[arg(long)]
+    pub retrieval: Option<PathBuf>,
+    #[command(flatten)]
+    pub dataset: DatasetArgs,
+    #[arg(long)]
+    pub cache: PathBuf,
+    #[arg(long)]
+    pub split_file: Option<PathBuf>,
+    /// Output folder for results.json and report.md.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// At most this many test shapes (spread over the categories), for quick runs.
+    #[arg(long)]
+    pub limit: Option<usize>,
+    /// Views evaluated per test shape.
+    #[arg(long, default_value_t = 5)]
+    pub views: usize,
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+fn retrieval_run(a: &EvalArgs, templates: &TemplateChoice) -> Result<PathBuf> {
+    match (&a.retrieval, templates) {
+        (Some(r), _) => Ok(r.clone()),
+        (None, TemplateChoice::Retrieval { index, .. }) => Ok(PathBuf::from(index)),
+        (None, TemplateChoice::RandomSameCategory) => Err(Error::InvalidArgument(format!(
+            "{} was trained without retrieval: give the retrieval run to evaluate with",
+            a.checkpoint.display()
+        ))),
+    }
+}
+
+pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
+    let device = global.device()?;
+    let (model, config, step) = load_trained(&a.checkpoint, None, &device)?;
+    let no_retrieval = a.no_retrieval_checkpoint.as_deref().map(|r| load_trained(r, None, &device)).transpose()?;
+    if let Some((_, c, _)) = &no_retrieval
+        && c.model.image_size() != config.model.image_size()
+    {
+        return Err(Error::InvalidArgument("the two runs take images of different sizes".into()));
+    }
+    let retrieval = retrieval_run(&a, &config.templates)?;
+    let index = RetrievalIndex::load(&retrieval)?;
+    let embedder = Embedder::load(&retrieval, &device)?;
+
+    let bar = Arc::new(Bar::new());
+    let (shapes, split) = scan(&a.dataset, a.split_file.as_deref(), bar.as_ref())?;
+    let cache = ShapeCache::open(&a.cache)?;
+    let train = split.select(&shapes, Subset::Train);
+    let test = spread(split.select(&shapes, Subset::Test), a.limit.unwrap_or(usize::MAX));
+    let (pool, _) = TemplatePool::cached(&train, &cache);
+    let image = ImageConfig { size: config.model.image_size() as u32, ..ImageConfig::default() };
+    let progress: Arc<dyn Progress + Send + Sync> = bar.clone();
+    let factory = |sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<ShapeViewDataset> {
+        let data = DatasetConfig { image, dense_targets: false, seed };
+        let records: Vec<&ShapeRecord> = test.clone();
+        Ok(ShapeViewDataset::new(&records, cache.clone(), pool.clone(), sampler, data, progress.clone())?.0)
+    };
+    let models = EvalModels {
+        model: &model,
+        no_retrieval: no_retrieval.as_ref().map(|(m, _, _)| m),
+        embedder: &embedder,
+        index: &index,
+    };
+    let options = EvalOptions { rounds: a.views, seed: a.seed, ..EvalOptions::default() };
+    let t = Instant::now();
+    let results = evaluate_reconstruction(&models, &factory, &options, &device, bar.as_ref())?;
+    let seconds = t.elapsed().as_secs_f64();
+
+    let command: Vec<String> = std::env::args().collect();
+    let header = serde_json::json!({
+        "dataset": a.dataset.roots().present(),
+        "split": "test",
+        "test_shapes": test.len(),
+        "views_per_shape": a.views,
+        "images": results.items.len(),
+        "checkpoint": a.checkpoint.display().to_string(),
+        "checkpoint_step": step,
+        "no_retrieval_checkpoint": a.no_retrieval_checkpoint.as_ref().map(|p| p.display().to_string()),
+        "no_retrieval_step": no_retrieval.as_ref().map(|(_, _, s)| s),
+        "retrieval": retrieval.display().to_string(),
+        "seconds": seconds,
+        "command": command.join(" "),
+    });
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    let json = serde_json::json!({ "run": header, "rows": results.rows, "items": results.items });
+    write(&a.out.join("results.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;
+    let md = format!(
+        "# Evaluation\n\n{} test shapes x {} views ({} images) of `{}`, split test; model `{}` at step {step}{}; \
+         retrieval `{}`. Metrics under the hemisphere normalization of the ground truth, 1024 points: CD (squared \
+         distances, mean per cloud, both directions summed), exact EMD (mean matched distance), F-score at 1% and 2% \
+         of the box diagonal. Made by `{}` in {seconds:.0} s.\n\n## Table 1\n\n{}",
+        test.len(),
+        a.views,
+        results.items.len() / if no_retrieval.is_some() { 3 } else { 2 },
+        header["dataset"],
+        a.checkpoint.display(),
+        a.no_retrieval_checkpoint.as_ref().map_or(String::new(), |p| format!(", No Rtrv model `{}`", p.display())),
+        retrieval.display(),
+        header["command"].as_str().unwrap_or_default(),
+        table1_markdown(&results.rows)
+    );
+    write(&a.out.join("report.md"), &md)?;
+    println!("{}", table1_markdown(&results.rows));
+    println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
+    Ok(())
+}
+
+fn write(path: &Path, text: &str) -> Result<()> {
+    deformnet::io::write_atomic_bytes(path, text.as_bytes())
+}

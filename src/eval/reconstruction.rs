@@ -1,0 +1,314 @@
+//! The paper's Table 1 on any dataset: per category and mean, Chamfer, EMD and F-scores of
+//! Ours (the model deforming a template retrieved by the image), Rtrv (that template undeformed)
+//! and No Rtrv (a model trained with random templates, given a random same-category template).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
+
+use burn::prelude::*;
+use rayon::prelude::*;
+use serde::Serialize;
+
+use super::metrics::{PointMetrics, point_metrics};
+use crate::data::Category;
+use crate::data::batch::{LoaderConfig, RandomSameCategory, ShapeViewDataset, ShapeViewLoader, TemplateSampler};
+use crate::geometry::vec3s_from_flat;
+use crate::model::DeformNet;
+use crate::ops::ffd::ffd_displace_grid;
+use crate::ops::host::read_vec;
+use crate::progress::Progress;
+use crate::retrieval::{Embedder, RetrievalIndex, RetrievalSampler};
+use crate::Result;
+
+/// The compared reconstructions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
+pub enum Method {
+    /// The model on a template drawn from the image's 5 nearest shapes of the category.
+    Ours,
+    /// That template, undeformed.
+    Rtrv,
+    /// The model trained with random templates, on a random template of the category.
+    NoRtrv,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Ours => "Ours",
+            Method::Rtrv => "Rtrv",
+            Method::NoRtrv => "No Rtrv",
+        }
+    }
+}
+
+/// What is evaluated.
+pub struct EvalModels<'a> {
+    pub model: &'a DeformNet,
+    pub no_retrieval: Option<&'a DeformNet>,
+    pub embedder: &'a Embedder,
+    pub index: &'a RetrievalIndex,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct EvalOptions {
+    /// Views per test shape: round `r` draws one view per shape with seed `seed + r`.
+    pub rounds: usize,
+    pub batch_size: usize,
+    pub seed: u64,
+}
+
+impl Default for EvalOptions {
+    fn default() -> Self {
+        EvalOptions { rounds: 5, batch_size: 16, seed: 0 }
+    }
+}
+
+/// One image's reconstruction by one method.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ItemResult {
+    pub method: Method,
+    pub category: &'static str,
+    pub target: String,
+    pub view: usize,
+    pub template: String,
+    #[serde(flatten)]
+    pub metrics: PointMetrics,
+}
+
+/// Means over the images of one category (or `"mean"`: over the category means) for one method.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResultRow {
+    pub table: &'static str,
+    pub method: &'static str,
+    pub category: String,
+    pub cd: f64,
+    pub emd: f64,
+    pub fscore_1: f64,
+    pub fscore_2: f64,
+    pub n_shapes: usize,
+    pub n_images: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalResults {
+    pub rows: Vec<ResultRow>,
+    pub items: Vec<ItemResult>,
+}
+
+/// Builds the test dataset with a template sampler and a seed (the seed draws the views).
+pub type DatasetFactory<'a> = dyn Fn(Box<dyn TemplateSampler>, u64) -> Result<ShapeViewDataset> + 'a;
+
+/// One image: the template's points moved by the model's offsets, and as they were.
+struct Prediction {
+    category: Category,
+    target: String,
+    view: usize,
+    template: String,
+    deformed: Vec<f32>,
+    undeformed: Vec<f32>,
+    truth: Vec<f32>,
+}
+
+impl Prediction {
+    fn points(&self, method: Method) -> &[f32] {
+        if method == Method::Rtrv { &self.undeformed } else { &self.deformed }
+    }
+}
+
+fn predict(model: &DeformNet, data: ShapeViewDataset, batch: usize, device: &Device) -> Result<Vec<Prediction>> {
+    let config = LoaderConfig { batch_size: batch, shuffle: false, seed: 0, drop_last: false, prefetch: 1 };
+    let loader = ShapeViewLoader::new(Arc::new(data), config)?;
+    let mut out = Vec::new();
+    for b in loader.epoch(0, device) {
+        let b = b?;
+        let n = b.len();
+        let offsets = model.forward(b.images, b.template_voxels);
+        let points = ffd_displace_grid(b.template_points.clone(), b.template_basis, offsets)?;
+        let points: Vec<f32> = read_vec("evaluate", points)?;
+        let undeformed: Vec<f32> = read_vec("evaluate", b.template_points)?;
+        let truth: Vec<f32> = read_vec("evaluate", b.target_points)?;
+        let (p, t) = (points.len() / n, truth.len() / n);
+        for i in 0..n {
+            out.push(Prediction {
+                category: b.targets[i].category,
+                target: b.targets[i].id.clone(),
+                view: b.views[i],
+                template: b.templates[i].id.clone(),
+                deformed: points[i * p..(i + 1) * p].to_vec(),
+                undeformed: undeformed[i * p..(i + 1) * p].to_vec(),
+                truth: truth[i * t..(i + 1) * t].to_vec(),
+            });
+        }
+    }
+    Ok(out)
+}
+
+/// Runs every method over `options.rounds` views of each test shape and gathers Table 1.
+///
+/// # Errors
+/// Data that fails to load, or clouds that the metrics refuse (unequal sizes, non-finite).
+pub fn evaluate_reconstruction(
+    models: &EvalModels,
+    dataset: &DatasetFactory,
+    options: &EvalOptions,
+    device: &Device,
+    progress: &dyn Progress,
+) -> Result<EvalResults> {
+    let mut predictions: Vec<(Vec<Method>, Prediction)> = Vec::new();
+    progress.start("predict", options.rounds as u64);
+    for r in 0..options.rounds {
+        let seed = options.seed + r as u64;
+        let random = || Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
+        let probe = dataset(random(), seed)?;
+        let sampler = RetrievalSampler::for_images(models.index, models.embedder, &probe, 0, seed)?;
+        let retrieved = probe.with_sampler(Box::new(sampler));
+        let ours = predict(models.model, retrieved, options.batch_size, device)?;
+        predictions.extend(ours.into_iter().map(|p| (vec![Method::Ours, Method::Rtrv], p)));
+        if let Some(m) = models.no_retrieval {
+            let p = predict(m, dataset(random(), seed)?, options.batch_size, device)?;
+            predictions.extend(p.into_iter().map(|p| (vec![Method::NoRtrv], p)));
+        }
+        progress.advance(1);
+    }
+    progress.finish();
+
+    let jobs: Vec<(Method, &Prediction)> =
+        predictions.iter().flat_map(|(methods, p)| methods.iter().map(move |&m| (m, p))).collect();
+    progress.start("metrics", jobs.len() as u64);
+    let items: Vec<ItemResult> = jobs
+        .par_iter()
+        .map(|&(method, p)| {
+            let metrics = point_metrics(&vec3s_from_flat(p.points(method)), &vec3s_from_flat(&p.truth), device)?;
+            progress.advance(1);
+            Ok(ItemResult {
+                method,
+                category: p.category.name(),
+                target: p.target.clone(),
+                view: p.view,
+                template: p.template.clone(),
+                metrics,
+            })
+        })
+        .collect::<Result<_>>()?;
+    progress.finish();
+    Ok(EvalResults { rows: table_rows("table1", &items), items })
+}
+
+/// Per-category means per method, then the mean of the category means.
+pub fn table_rows(table: &'static str, items: &[ItemResult]) -> Vec<ResultRow> {
+    let mut groups: BTreeMap<(Method, usize), Vec<&ItemResult>> = BTreeMap::new();
+    for it in items {
+        let c = Category::ALL.iter().position(|c| c.name() == it.category).unwrap_or(0);
+        groups.entry((it.method, c)).or_default().push(it);
+    }
+    let mut rows = Vec::new();
+    let mut by_method: BTreeMap<Method, Vec<ResultRow>> = BTreeMap::new();
+    for ((method, c), group) in &groups {
+        let n = group.len() as f64;
+        let mean = |f: &dyn Fn(&PointMetrics) -> f64| group.iter().map(|i| f(&i.metrics)).sum::<f64>() / n;
+        let shapes: BTreeSet<&str> = group.iter().map(|i| i.target.as_str()).collect();
+        let row = ResultRow {
+            table,
+            method: method.name(),
+            category: Category::ALL[*c].name().to_string(),
+            cd: mean(&|m| m.cd),
+            emd: mean(&|m| m.emd),
+            fscore_1: mean(&|m| m.fscore_1),
+            fscore_2: mean(&|m| m.fscore_2),
+            n_shapes: shapes.len(),
+            n_images: group.len(),
+        };
+        by_method.entry(*method).or_default().push(row.clone());
+        rows.push(row);
+    }
+    for (method, cats) in by_method {
+        let n = cats.len() as f64;
+        let mean = |f: &dyn Fn(&ResultRow) -> f64| cats.iter().map(f).sum::<f64>() / n;
+        rows.push(ResultRow {
+            table,
+            method: method.name(),
+            category: "mean".into(),
+            cd: mean(&|r| r.cd),
+            emd: mean(&|r| r.emd),
+            fscore_1: mean(&|r| r.fscore_1),
+            fscore_2: mean(&|r| r.fscore_2),
+            n_shapes: cats.iter().map(|r| r.n_shapes).sum(),
+            n_images: cats.iter().map(|r| r.n_images).sum(),
+        });
+    }
+    rows
+}
+
+/// Table 1 as Markdown: per category, CD and EMD of each method and Ours / Rtrv, then the F-scores.
+pub fn table1_markdown(rows: &[ResultRow]) -> String {
+    let methods: Vec<&str> =
+        [Method::Ours, Method::Rtrv, Method::NoRtrv].iter().map(|m| m.name()).filter(|m| rows.iter().any(|r| r.method == *m)).collect();
+    let mut categories: Vec<&str> = Vec::new();
+    for r in rows {
+        if !categories.contains(&r.category.as_str()) {
+            categories.push(&r.category);
+        }
+    }
+    let get = |m: &str, c: &str| rows.iter().find(|r| r.method == m && r.category == c);
+    let mut s = String::new();
+    let head = |metric: &str| methods.iter().map(|m| format!("{m} {metric}")).collect::<Vec<_>>().join(" | ");
+    s += &format!("| category | {} | {} | Ours/Rtrv CD | shapes |\n", head("CD"), head("EMD"));
+    s += &format!("|---|{}---|---|\n", "---|".repeat(2 * methods.len()));
+    for c in &categories {
+        let cell = |m: &str, f: fn(&ResultRow) -> f64| get(m, c).map_or("-".into(), |r| format!("{:.4}", f(r)));
+        let cds: Vec<String> = methods.iter().map(|m| cell(m, |r| r.cd)).collect();
+        let emds: Vec<String> = methods.iter().map(|m| cell(m, |r| r.emd)).collect();
+        let ratio = match (get("Ours", c), get("Rtrv", c)) {
+            (Some(o), Some(t)) if t.cd > 0.0 => format!("{:.3}", o.cd / t.cd),
+            _ => "-".into(),
+        };
+        let shapes = get("Ours", c).map_or(0, |r| r.n_shapes);
+        s += &format!("| {c} | {} | {} | {ratio} | {shapes} |\n", cds.join(" | "), emds.join(" | "));
+    }
+    s += &format!("\n| category | {} | {} |\n", head("F@1%"), head("F@2%"));
+    s += &format!("|---|{}\n", "---|".repeat(2 * methods.len()));
+    for c in &categories {
+        let cell = |m: &str, f: fn(&ResultRow) -> f64| get(m, c).map_or("-".into(), |r| format!("{:.3}", f(r)));
+        let f1: Vec<String> = methods.iter().map(|m| cell(m, |r| r.fscore_1)).collect();
+        let f2: Vec<String> = methods.iter().map(|m| cell(m, |r| r.fscore_2)).collect();
+        s += &format!("| {c} | {} | {} |\n", f1.join(" | "), f2.join(" | "));
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn item(method: Method, category: Category, target: &str, cd: f64) -> ItemResult {
+        ItemResult {
+            method,
+            category: category.name(),
+            target: target.into(),
+            view: 0,
+            template: "t".into(),
+            metrics: PointMetrics { cd, emd: 2.0 * cd, fscore_1: 0.5, fscore_2: 1.0 },
+        }
+    }
+
+    /// Category rows are means over images, the "mean" row the mean of the category rows, and
+    /// the Markdown shows the same numbers.
+    #[test]
+    fn rows_average_images_then_categories_and_the_markdown_matches() {
+        let items = vec![
+            item(Method::Ours, Category::Chair, "a", 1.0),
+            item(Method::Ours, Category::Chair, "a", 3.0),
+            item(Method::Ours, Category::Car, "b", 6.0),
+            item(Method::Rtrv, Category::Chair, "a", 4.0),
+            item(Method::Rtrv, Category::Car, "b", 8.0),
+        ];
+        let rows = table_rows("table1", &items);
+        let find = |m: &str, c: &str| rows.iter().find(|r| r.method == m && r.category == c).unwrap();
+        assert_eq!((find("Ours", "chair").cd, find("Ours", "chair").n_images, find("Ours", "chair").n_shapes), (2.0, 2, 1));
+        assert_eq!(find("Ours", "mean").cd, 4.0); // (2 + 6) / 2, not (1 + 3 + 6) / 3
+        assert_eq!(find("Rtrv", "mean").emd, 12.0);
+        let md = table1_markdown(&rows);
+        assert!(md.contains("| chair | 2.0000 | 4.0000 | 4.0000 | 8.0000 | 0.500 | 1 |"), "{md}");
+        assert!(md.contains("| mean | 4.0000 | 6.0000 | 8.0000 | 12.0000 | 0.667 |"), "{md}");
+    }
+}
