@@ -31,6 +31,7 @@ pub mod io;
 pub mod model;
 pub mod ops;
 pub mod progress;
+pub mod reconstruct;
 pub mod render;
 pub mod retrieval;
 pub mod train;

@@ -1,117 +1,53 @@
-//! `deformnet demo`: the main job on the embedded default data.
+//! `deformnet demo`: the main job on the embedded default data, end to end.
 //!
-//! Writes the procedural five-category dataset in the ShapeNet / 3D-R2N2 layouts, builds the
-//! preprocessing cache, then, per category, fits the FFD lattice of one shape (the template)
-//! to another (the target) by gradient descent on the Chamfer distance: the deformation the
-//! network will learn to predict from an image. Until the model exists, this shows every
-//! layer below it working end to end.
+//! Generates a few new shapes of each category (a seed the shipped model never saw), renders
+//! them, and reconstructs each from one of its images with the shipped model: retrieval of the
+//! nearest templates, the predicted deformation, and the retrieved template as it was (Rtrv)
+//! for comparison, both measured against the shape's own surface samples.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
-use burn::tensor::Tensor;
 use deformnet::data::cache::{ExistingFiles, PrepareConfig, SampleSet, ShapeCache, prepare_cache};
 use deformnet::data::synth::{SynthConfig, write_synthetic};
-use deformnet::data::{Category, IndexOptions, ShapeIndex};
-use deformnet::geometry::{PointCloud, vec3s_from_flat};
-use deformnet::ops::chamfer::{ChamferOptions, chamfer_distance};
-use deformnet::ops::emd::emd_exact;
-use deformnet::ops::ffd::FfdBasis;
-use deformnet::ops::regularize::DeformRegularizerConfig;
+use deformnet::data::{IndexOptions, ShapeIndex};
+use deformnet::eval::{PointMetrics, point_metrics};
+use deformnet::geometry::vec3s_from_flat;
 use deformnet::progress::Progress;
-use deformnet::render::{Camera, ViewParams, render_points};
+use deformnet::reconstruct::{ReconstructOptions, Reconstructor};
 use deformnet::{Error, Result, io};
+use image::RgbaImage;
 
 use super::GlobalArgs;
 use super::progress::Bar;
-use super::tensors::{cloud_tensor, read_f32, scalar};
+use super::reconstruct::{DEFAULT_MODEL, write_png, write_result};
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
-    /// Output folder (dataset, cache, fitted clouds, pictures, summary.json).
+    /// Output folder (dataset, cache, one folder per image, contact sheet, summary.json).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// Synthetic shapes per category.
-    #[arg(long, default_value_t = 4)]
+    /// A model bundle (`deformnet export`).
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    pub model: PathBuf,
+    /// New synthetic shapes per category.
+    #[arg(long, default_value_t = 2)]
     pub per_category: usize,
-    /// Rendered views per shape.
-    #[arg(long, default_value_t = 4)]
-    pub views: usize,
-    #[arg(long, default_value_t = 0)]
+    /// Seed of the new shapes (the shipped model was trained on seed 0).
+    #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// Gradient steps of the lattice fit.
-    #[arg(long, default_value_t = 150)]
-    pub steps: usize,
-    /// Adam learning rate of the lattice fit (offsets are in units of the shape's diagonal).
-    #[arg(long, default_value_t = 0.01)]
-    pub lr: f64,
-    /// Weight of the offset regularizers (L1 + smoothness) against the mean Chamfer distance.
-    /// The paper's 0.05 is against a Chamfer summed over 1024 points, i.e. about 5e-5 here.
-    #[arg(long, default_value_t = 5e-5)]
-    pub reg_weight: f64,
-}
-
-/// Fits lattice offsets so the deformed template matches the target; returns the deformed points.
-fn fit(a: &DemoArgs, global: &GlobalArgs, template: &[f32], target: &[f32], bar: &Bar) -> Result<Vec<f32>> {
-    let device = global.device()?.autodiff();
-    let basis = FfdBasis::from_template(&vec3s_from_flat(template), [3, 3, 3], &device)?;
-    let target = cloud_tensor(target, &device);
-    let reg = DeformRegularizerConfig::new().init()?;
-    let mut offsets = Tensor::<3>::zeros([1, 64, 3], &device).require_grad();
-    let (b1, b2, eps) = (0.9f64, 0.999f64, 1e-8f64);
-    let inner = device.inner();
-    let mut m = Tensor::<3>::zeros([1, 64, 3], &inner);
-    let mut v = Tensor::<3>::zeros([1, 64, 3], &inner);
-    for step in 1..=a.steps {
-        let pred = basis.deform(offsets.clone())?;
-        let cd = chamfer_distance(pred, target.clone(), &ChamferOptions::default())?.distance.reduced()?;
-        let penalty = reg.forward(offsets.clone().reshape([1, 4, 4, 4, 3]))?.total;
-        let loss = cd + penalty.mul_scalar(a.reg_weight);
-        let grads = loss.backward();
-        let g = offsets.grad(&grads).ok_or_else(|| Error::InvalidArgument("no gradient for the offsets".into()))?;
-        // Adam on one tensor: no module or optimizer state needed for 192 numbers.
-        m = m.mul_scalar(b1) + g.clone().mul_scalar(1.0 - b1);
-        v = v.mul_scalar(b2) + g.powf_scalar(2.0).mul_scalar(1.0 - b2);
-        let (c1, c2) = (1.0 - b1.powi(step as i32), 1.0 - b2.powi(step as i32));
-        let update = m.clone().div_scalar(c1) / (v.clone().div_scalar(c2).sqrt().add_scalar(eps));
-        offsets = Tensor::from_inner(offsets.inner() - update.mul_scalar(a.lr)).require_grad();
-        bar.advance(1);
-    }
-    read_f32(basis.deform(offsets)?.inner())
-}
-
-fn chamfer_of(a: &[f32], b: &[f32], global: &GlobalArgs) -> Result<f64> {
-    let d = global.device()?;
-    scalar(chamfer_distance(cloud_tensor(a, &d), cloud_tensor(b, &d), &ChamferOptions::default())?.distance.reduced()?)
-}
-
-/// Three point renders side by side: template, fitted, target.
-fn picture(clouds: [&[f32]; 3], path: &std::path::Path) -> Result<()> {
-    let view = ViewParams {
-        azimuth_deg: 45.0,
-        elevation_deg: 25.0,
-        inplane_deg: 0.0,
-        distance: 1.6,
-        fov_deg: deformnet::render::R2N2_FOV_DEG,
-    };
-    let cam = Camera::from_view(&view, 256, 256)?;
-    let colors = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
-    let mut sheet = image::RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
-    for (k, (cloud, color)) in clouds.iter().zip(colors).enumerate() {
-        let img = render_points(&vec3s_from_flat(cloud), &cam, color, 1.5);
-        image::imageops::overlay(&mut sheet, &img, 256 * k as i64, 0);
-    }
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgba8(sheet)
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| Error::format(path, format!("encoding PNG: {e}")))?;
-    io::write_atomic_bytes(path, &bytes)
 }
 
 pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
+    let started = Instant::now();
+    let device = global.device()?;
+    let reconstructor = Reconstructor::load(&a.model, &device).map_err(|e| {
+        Error::InvalidArgument(format!("{e} (the demo needs the shipped model; run it from the repository root)"))
+    })?;
     let bar = Bar::new();
     let config = SynthConfig {
-        per_category: a.per_category.max(2),
-        views: a.views,
+        per_category: a.per_category.max(1),
+        views: 4,
         seed: a.seed,
         overwrite: true,
         ..Default::default()
@@ -119,54 +55,107 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     let data_dir = a.out.join("data");
     let summary = write_synthetic(&data_dir, &config, &bar)?;
     bar.finish();
-    eprintln!("dataset: {} shapes, {} images under {}", summary.shapes, summary.images, data_dir.display());
-
-    let index = ShapeIndex::scan(&summary.roots, &IndexOptions::default(), &bar)?;
+    let options = IndexOptions { require_renderings: true, ..IndexOptions::default() };
+    let index = ShapeIndex::scan(&summary.roots, &options, &bar)?;
+    let cache = ShapeCache::create(a.out.join("cache"), &reconstructor.config().prepare, ExistingFiles::Reuse)
+        .or_else(|_| {
+            ShapeCache::create(a.out.join("cache"), &reconstructor.config().prepare, ExistingFiles::Rebuild)
+        })?;
+    prepare_cache(&index, &cache, ExistingFiles::Reuse, &bar)?;
     bar.finish();
-    let cache = ShapeCache::create(a.out.join("cache"), &PrepareConfig::default(), ExistingFiles::Reuse)?;
-    let prep = prepare_cache(&index, &cache, ExistingFiles::Reuse, &bar)?;
-    bar.finish();
-    eprintln!("cache: {} prepared, {} reused, {} skipped", prep.prepared, prep.reused, prep.skipped.len());
+    let sparse = PrepareConfig { ..reconstructor.config().prepare.clone() }.sparse_points;
 
     let mut rows = Vec::new();
-    bar.start("lattice fit", (a.steps * Category::ALL.len()) as u64);
-    for category in Category::ALL {
-        let keys: Vec<_> =
-            index.records().iter().filter(|r| r.key.category == category).map(|r| r.key.clone()).collect();
-        let [tk, gk] = [&keys[0], &keys[1]];
-        let template = cache.read_points(tk, SampleSet::Sparse)?;
-        let target = cache.read_points(gk, SampleSet::Sparse)?;
-        let fitted = fit(&a, global, &template, &target, &bar)?;
-        let before = chamfer_of(&template, &target, global)?;
-        let after = chamfer_of(&fitted, &target, global)?;
-        let emd = |x: &[f32]| emd_exact(&vec3s_from_flat(x), &vec3s_from_flat(&target)).map(|r| r.mean_cost());
-        let (emd_before, emd_after) = (emd(&template)?, emd(&fitted)?);
-        let dir = a.out.join("fit").join(category.name());
-        for (name, pts) in [("template", &template), ("fitted", &fitted), ("target", &target)] {
-            io::write_points(dir.join(format!("{name}.ply")), &PointCloud::from_flat(pts)?)?;
-        }
-        picture([&template, &fitted, &target], &dir.join("template_fitted_target.png"))?;
-        rows.push(serde_json::json!({
-            "category": category.name(), "template": tk.id, "target": gk.id,
-            "chamfer_before": before, "chamfer_after": after, "emd_before": emd_before, "emd_after": emd_after,
-        }));
+    let mut sheets: Vec<RgbaImage> = Vec::new();
+    bar.start("reconstruct", index.len() as u64);
+    for record in index.records() {
+        let Some(renderings) = &record.renderings else { continue };
+        let view = 0;
+        let path =
+            renderings.image_path(view).ok_or_else(|| Error::InvalidArgument(format!("{} has no view", record.key)))?;
+        let input = io::load_image_rgba(&path)?;
+        let t = Instant::now();
+        let result = reconstructor.reconstruct(&input, &ReconstructOptions { points: sparse, ..Default::default() })?;
+        let ms = t.elapsed().as_secs_f64() * 1e3;
+        let truth = vec3s_from_flat(&cache.read_points(&record.key, SampleSet::Sparse)?);
+        let r = &result.reconstructions[0];
+        let ours = point_metrics(&r.points, &truth, &device)?;
+        let rtrv = point_metrics(&r.template_points, &truth, &device)?;
+        let dir = a.out.join("images").join(format!("{}-{}", record.key.category.name(), record.key.id));
+        let mut json = write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view])?;
+        json["target"] = record.key.id.clone().into();
+        json["ours"] = serde_json::to_value(ours).unwrap_or_default();
+        json["rtrv"] = serde_json::to_value(rtrv).unwrap_or_default();
+        json["reconstruct_ms"] = ms.into();
+        let preview =
+            image::open(dir.join("preview.png")).map_err(|e| Error::format(dir.join("preview.png"), e.to_string()))?;
+        sheets.push(preview.to_rgba8());
+        rows.push((record.key.clone(), result.category, ours, rtrv, json));
+        bar.advance(1);
     }
     bar.finish();
-    println!("{:<10} {:>14} {:>14} {:>12} {:>12}", "category", "CD template", "CD fitted", "EMD templ.", "EMD fitted");
-    for r in &rows {
-        println!(
-            "{:<10} {:>14.6} {:>14.6} {:>12.5} {:>12.5}",
-            r["category"].as_str().unwrap_or(""),
-            r["chamfer_before"].as_f64().unwrap_or(f64::NAN),
-            r["chamfer_after"].as_f64().unwrap_or(f64::NAN),
-            r["emd_before"].as_f64().unwrap_or(f64::NAN),
-            r["emd_after"].as_f64().unwrap_or(f64::NAN)
-        );
+    if rows.is_empty() {
+        return Err(Error::InvalidArgument("the demo dataset has no renderings".into()));
     }
+
+    println!(
+        "{:<9} {:<34} {:<9} {:>9} {:>9} {:>9} {:>9}",
+        "category", "shape", "found", "CD Rtrv", "CD Ours", "EMD Rtrv", "EMD Ours"
+    );
+    let mut sum = [0.0f64; 4];
+    for (key, category, ours, rtrv, _) in &rows {
+        println!(
+            "{:<9} {:<34} {:<9} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
+            key.category.name(),
+            key.id,
+            category.name(),
+            rtrv.cd,
+            ours.cd,
+            rtrv.emd,
+            ours.emd
+        );
+        for (s, v) in sum.iter_mut().zip([rtrv.cd, ours.cd, rtrv.emd, ours.emd]) {
+            *s += v;
+        }
+    }
+    let n = rows.len() as f64;
+    let mean = sum.map(|s| s / n);
+    println!("{:<9} {:<34} {:<9} {:>9.4} {:>9.4} {:>9.4} {:>9.4}", "mean", "", "", mean[0], mean[1], mean[2], mean[3]);
+    println!(
+        "Ours / Rtrv: CD {:.3}, EMD {:.3} (metrics under the hemisphere normalization, 1024 points)",
+        mean[1] / mean[0],
+        mean[3] / mean[2]
+    );
+
+    // All previews stacked: input, retrieved template, reconstruction.
+    let (w, h) = (sheets[0].width(), sheets[0].height());
+    let mut contact = RgbaImage::from_pixel(w, h * sheets.len() as u32, image::Rgba([255, 255, 255, 255]));
+    for (i, s) in sheets.iter().enumerate() {
+        image::imageops::overlay(&mut contact, s, 0, i64::from(h) * i as i64);
+    }
+    write_png(&a.out.join("contact_sheet.png"), &contact)?;
+    let mean_of = |f: fn(&PointMetrics) -> f64, pick: usize| {
+        rows.iter().map(|r| f(if pick == 0 { &r.3 } else { &r.2 })).sum::<f64>() / n
+    };
+    let json = serde_json::json!({
+        "model": a.model.display().to_string(),
+        "seed": a.seed,
+        "images": rows.iter().map(|r| r.4.clone()).collect::<Vec<_>>(),
+        "mean": {
+            "rtrv": { "cd": mean[0], "emd": mean[2], "fscore_1": mean_of(|m| m.fscore_1, 0) },
+            "ours": { "cd": mean[1], "emd": mean[3], "fscore_1": mean_of(|m| m.fscore_1, 1) },
+            "ours_over_rtrv_cd": mean[1] / mean[0],
+        },
+        "seconds": started.elapsed().as_secs_f64(),
+    });
     let summary_path = a.out.join("summary.json");
-    let json = serde_json::to_vec_pretty(&serde_json::json!({ "seed": a.seed, "steps": a.steps, "fits": rows }))
-        .map_err(|e| Error::format(&summary_path, e.to_string()))?;
-    io::write_atomic_bytes(&summary_path, &json)?;
-    eprintln!("wrote {} (clouds and pictures under {})", summary_path.display(), a.out.join("fit").display());
+    io::write_atomic_bytes(&summary_path, serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
+    eprintln!(
+        "wrote {}, {} and one folder per image under {} in {:.1} s",
+        summary_path.display(),
+        a.out.join("contact_sheet.png").display(),
+        a.out.join("images").display(),
+        started.elapsed().as_secs_f64()
+    );
     Ok(())
 }

@@ -3,11 +3,14 @@
 mod demo;
 mod distance;
 mod eval;
+mod export;
 mod file_tree;
+mod fit;
 mod geometry;
 mod info;
 mod prepare;
 mod progress;
+mod reconstruct;
 mod retrieval;
 mod synth;
 mod tensors;
@@ -77,8 +80,10 @@ pub enum Command {
     Normalize(geometry::NormalizeArgs),
     /// A point-set metric (Chamfer, EMD, approximate EMD, F-score) between two point files, as JSON.
     Distance(distance::DistanceArgs),
-    /// The main job on the embedded default data: synthetic dataset, cache, lattice fits.
+    /// The main job on the embedded default data: new synthetic shapes reconstructed from one image each with the shipped model, beside the retrieved templates.
     Demo(demo::DemoArgs),
+    /// Fit the FFD lattice of one synthetic shape to another by gradient descent (no network).
+    Fit(fit::FitArgs),
     /// Write the procedural five-category dataset in the ShapeNet / 3D-R2N2 layouts.
     Synth(synth::SynthArgs),
     /// Precompute surface samples, voxels and FFD bases of every shape into a cache folder.
@@ -87,6 +92,10 @@ pub enum Command {
     Train(train::TrainArgs),
     /// The paper's Table 1 (Ours, Rtrv, No Rtrv: CD, EMD, F-scores) for a trained run, as results.json and report.md.
     Eval(eval::EvalArgs),
+    /// Reconstruct 3D shapes from images with a model bundle (the shipped one by default).
+    Reconstruct(reconstruct::ReconstructArgs),
+    /// Pack a trained run, its retrieval network and a template library into a model bundle.
+    Export(export::ExportArgs),
     /// Train the retrieval embedding (Inception trunk, lifted structured loss) on rendered views.
     TrainRetrieval(retrieval::TrainRetrievalArgs),
     /// Embed the views of a split's shapes and write the retrieval index beside the checkpoint.
@@ -106,10 +115,13 @@ pub fn main() -> ExitCode {
         Command::Normalize(a) => geometry::normalize(&cli.global, a),
         Command::Distance(a) => distance::run(&cli.global, a),
         Command::Demo(a) => demo::run(&cli.global, a),
+        Command::Fit(a) => fit::run(&cli.global, a),
         Command::Synth(a) => synth::run(&cli.global, a),
         Command::Prepare(a) => prepare::run(&cli.global, a),
         Command::Train(a) => train::run(&cli.global, a),
         Command::Eval(a) => eval::run(&cli.global, a),
+        Command::Reconstruct(a) => reconstruct::run(&cli.global, a),
+        Command::Export(a) => export::run(&cli.global, a),
         Command::TrainRetrieval(a) => retrieval::train(&cli.global, a),
         Command::Index(a) => retrieval::index(&cli.global, a),
         Command::Retrieve(a) => retrieval::retrieve(&cli.global, a),

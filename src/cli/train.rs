@@ -143,19 +143,18 @@ fn datasets(
     let image = ImageConfig { size: config.model.image_size() as u32, ..ImageConfig::default() };
     let data_config = DatasetConfig { image, dense_targets: false, seed: config.seed };
     let progress: Arc<dyn Progress + Send + Sync> = bar.clone();
-    let build =
-        |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<ShapeViewDataset> {
-            let (d, skipped) = ShapeViewDataset::new(
-                records,
-                cache.clone(),
-                pool.clone(),
-                sampler,
-                DatasetConfig { seed, ..data_config },
-                progress.clone(),
-            )?;
-            report_skipped("target", &skipped);
-            Ok(d)
-        };
+    let build = |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<ShapeViewDataset> {
+        let (d, skipped) = ShapeViewDataset::new(
+            records,
+            cache.clone(),
+            pool.clone(),
+            sampler,
+            DatasetConfig { seed, ..data_config },
+            progress.clone(),
+        )?;
+        report_skipped("target", &skipped);
+        Ok(d)
+    };
     let random = |seed| Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
     // Validation draws its own fixed views (seed + 1) so they are not the first epoch's.
     let val_seed = config.seed + 1;

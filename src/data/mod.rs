@@ -17,6 +17,7 @@ mod shapenet_rendering;
 mod skipped;
 mod split;
 pub mod synth;
+pub mod user_image;
 
 pub use category::Category;
 pub use index::{IndexOptions, ShapeIndex, ShapeRecord};

@@ -41,9 +41,13 @@ pub fn point_metrics(prediction: &[Vec3], truth: &[Vec3], device: &Device) -> Re
     let n = Normalization::hemisphere(truth)?;
     let p: Vec<Vec3> = prediction.iter().map(|&q| n.apply_point(q)).collect();
     let t: Vec<Vec3> = truth.iter().map(|&q| n.apply_point(q)).collect();
-    let tensor = |c: &[Vec3]| Tensor::<3>::from_data(TensorData::new(c.as_flattened().to_vec(), [1, c.len(), 3]), device);
+    let tensor =
+        |c: &[Vec3]| Tensor::<3>::from_data(TensorData::new(c.as_flattened().to_vec(), [1, c.len(), 3]), device);
     let (x, y) = (tensor(&p), tensor(&t));
-    let cd = read_scalar("point_metrics", chamfer_distance(x.clone(), y.clone(), &ChamferOptions::default())?.distance.reduced()?)?;
+    let cd = read_scalar(
+        "point_metrics",
+        chamfer_distance(x.clone(), y.clone(), &ChamferOptions::default())?.distance.reduced()?,
+    )?;
     let emd = emd_exact(&p, &t)?.mean_cost();
     let bbox = Aabb::from_points(&t).ok_or_else(|| Error::shape("point_metrics", "empty ground truth"))?;
     let diagonal = bbox.diagonal();
@@ -65,7 +69,13 @@ mod tests {
         // Truth: the 8 corners of a cube of side 2 standing on the ground (y from 0 to 2). Its
         // minimal ground-aligned hemisphere is centred at (0, 0, 0) with radius sqrt(1 + 4 + 1).
         let truth: Vec<Vec3> = (0..8)
-            .map(|i| [if i & 1 == 0 { -1.0 } else { 1.0 }, if i & 2 == 0 { 0.0 } else { 2.0 }, if i & 4 == 0 { -1.0 } else { 1.0 }])
+            .map(|i| {
+                [
+                    if i & 1 == 0 { -1.0 } else { 1.0 },
+                    if i & 2 == 0 { 0.0 } else { 2.0 },
+                    if i & 4 == 0 { -1.0 } else { 1.0 },
+                ]
+            })
             .collect();
         let scale = 3.2 / 6.0f32.sqrt();
         // Prediction: the truth moved by 0.01 along x (in the truth's own units): every point's

@@ -5,4 +5,6 @@ pub mod reconstruction;
 pub mod retrieval;
 
 pub use metrics::{PointMetrics, point_metrics};
-pub use reconstruction::{EvalModels, EvalOptions, EvalResults, Method, ResultRow, evaluate_reconstruction, table1_markdown};
+pub use reconstruction::{
+    EvalModels, EvalOptions, EvalResults, Method, ResultRow, evaluate_reconstruction, table1_markdown,
+};

@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use super::metrics::{PointMetrics, point_metrics};
+use crate::Result;
 use crate::data::Category;
 use crate::data::batch::{LoaderConfig, RandomSameCategory, ShapeViewDataset, ShapeViewLoader, TemplateSampler};
 use crate::geometry::vec3s_from_flat;
@@ -18,7 +19,6 @@ use crate::ops::ffd::ffd_displace_grid;
 use crate::ops::host::read_vec;
 use crate::progress::Progress;
 use crate::retrieval::{Embedder, RetrievalIndex, RetrievalSampler};
-use crate::Result;
 
 /// The compared reconstructions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash, Serialize)]
@@ -241,8 +241,11 @@ pub fn table_rows(table: &'static str, items: &[ItemResult]) -> Vec<ResultRow> {
 
 /// Table 1 as Markdown: per category, CD and EMD of each method and Ours / Rtrv, then the F-scores.
 pub fn table1_markdown(rows: &[ResultRow]) -> String {
-    let methods: Vec<&str> =
-        [Method::Ours, Method::Rtrv, Method::NoRtrv].iter().map(|m| m.name()).filter(|m| rows.iter().any(|r| r.method == *m)).collect();
+    let methods: Vec<&str> = [Method::Ours, Method::Rtrv, Method::NoRtrv]
+        .iter()
+        .map(|m| m.name())
+        .filter(|m| rows.iter().any(|r| r.method == *m))
+        .collect();
     let mut categories: Vec<&str> = Vec::new();
     for r in rows {
         if !categories.contains(&r.category.as_str()) {
@@ -304,7 +307,10 @@ mod tests {
         ];
         let rows = table_rows("table1", &items);
         let find = |m: &str, c: &str| rows.iter().find(|r| r.method == m && r.category == c).unwrap();
-        assert_eq!((find("Ours", "chair").cd, find("Ours", "chair").n_images, find("Ours", "chair").n_shapes), (2.0, 2, 1));
+        assert_eq!(
+            (find("Ours", "chair").cd, find("Ours", "chair").n_images, find("Ours", "chair").n_shapes),
+            (2.0, 2, 1)
+        );
         assert_eq!(find("Ours", "mean").cd, 4.0); // (2 + 6) / 2, not (1 + 3 + 6) / 3
         assert_eq!(find("Rtrv", "mean").emd, 12.0);
         let md = table1_markdown(&rows);

@@ -1,9 +1,9 @@
 use std::collections::HashMap;
 
+use super::embed::Embedder;
 use super::index::{RetrievalIndex, Search};
 use crate::Result;
 use crate::data::ShapeKey;
-use super::embed::Embedder;
 use crate::data::batch::{PairsTable, ShapeViewDataset, TemplatePool, TemplateSampler};
 
 /// Candidates kept per target, as in DeformNet (the 5 nearest shapes).

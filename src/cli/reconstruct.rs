@@ -1,0 +1,206 @@
+//! `deformnet reconstruct`: images in, reconstructed clouds, meshes and previews out.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use deformnet::data::Category;
+use deformnet::data::user_image::{MaskSource, frame_object};
+use deformnet::reconstruct::{ImageReconstruction, ReconstructOptions, Reconstructor};
+use deformnet::render::{Camera, R2N2_FOV_DEG, R2N2_IMAGE_SIZE, ViewParams, render_mesh};
+use deformnet::{Error, Result, io};
+use image::RgbaImage;
+
+use super::GlobalArgs;
+
+/// The shipped model, relative to the working directory (the repository root).
+pub const DEFAULT_MODEL: &str = "models/synth-small";
+
+#[derive(Debug, clap::Args)]
+pub struct ReconstructArgs {
+    /// Images (PNG or JPEG, any size), or folders of them.
+    #[arg(long, required = true, num_args = 1..)]
+    pub image: Vec<PathBuf>,
+    /// A model bundle (`deformnet export`).
+    #[arg(long, default_value = DEFAULT_MODEL)]
+    pub model: PathBuf,
+    /// The object's category; default: the majority of the nearest templates.
+    #[arg(long)]
+    pub category: Option<Category>,
+    /// Points of the output cloud (1024 and 16384 are the template's own samples).
+    #[arg(long, default_value_t = 1024)]
+    pub points: usize,
+    /// Reconstruct from each of the K nearest templates.
+    #[arg(long, default_value_t = 1)]
+    pub k: usize,
+    /// Write the retrieved template undeformed (the Rtrv baseline).
+    #[arg(long)]
+    pub no_deform: bool,
+    /// A mask image (non-zero = object) for a single image without a plain or transparent background.
+    #[arg(long)]
+    pub mask: Option<PathBuf>,
+    /// Output folder: one subfolder per image.
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+fn collect_images(inputs: &[PathBuf]) -> Result<Vec<PathBuf>> {
+    let mut out = Vec::new();
+    for p in inputs {
+        if p.is_dir() {
+            let mut found: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Error::io(p, e))?
+                .flatten()
+                .map(|e| e.path())
+                .filter(|f| {
+                    f.extension()
+                        .and_then(|e| e.to_str())
+                        .is_some_and(|e| matches!(e.to_ascii_lowercase().as_str(), "png" | "jpg" | "jpeg"))
+                })
+                .collect();
+            found.sort();
+            if found.is_empty() {
+                return Err(Error::InvalidArgument(format!("{} holds no PNG or JPEG image", p.display())));
+            }
+            out.extend(found);
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+/// The image as the network takes it: a 137 x 137 rendering with a transparent background is
+/// used as it is; anything else is cut out and framed like one.
+pub fn load_input(path: &Path, mask: Option<&Path>) -> Result<(RgbaImage, Option<MaskSource>)> {
+    let image = io::load_image_rgba(path)?;
+    let is_rendering = image.dimensions() == (R2N2_IMAGE_SIZE, R2N2_IMAGE_SIZE) && image.pixels().any(|p| p[3] == 0);
+    if is_rendering && mask.is_none() {
+        return Ok((image, None));
+    }
+    let mask = match mask {
+        Some(m) => {
+            Some(image::open(m).map_err(|e| Error::format(m, format!("not a readable mask image: {e}")))?.to_luma8())
+        }
+        None => None,
+    };
+    let (framed, source) = frame_object(&image, mask.as_ref()).map_err(|e| e.in_file(path))?;
+    Ok((framed, Some(source)))
+}
+
+/// The default camera of the previews when the input's own view is unknown.
+pub fn default_view() -> ViewParams {
+    ViewParams { azimuth_deg: 45.0, elevation_deg: 25.0, inplane_deg: 0.0, distance: 1.6, fov_deg: R2N2_FOV_DEG }
+}
+
+/// Input, template and result side by side, 256 px each, the meshes seen from `view`.
+pub fn preview(
+    input: &RgbaImage,
+    template: &deformnet::geometry::TriMesh,
+    result: &deformnet::geometry::TriMesh,
+    view: &ViewParams,
+) -> Result<RgbaImage> {
+    let cam = Camera::from_view(view, 256, 256)?;
+    let mut sheet = RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
+    let input = image::imageops::resize(input, 256, 256, image::imageops::FilterType::Triangle);
+    image::imageops::overlay(&mut sheet, &input, 0, 0);
+    image::imageops::overlay(&mut sheet, &render_mesh(template, &cam, [150, 150, 190]), 256, 0);
+    image::imageops::overlay(&mut sheet, &render_mesh(result, &cam, [200, 110, 70]), 512, 0);
+    Ok(sheet)
+}
+
+pub fn write_png(path: &Path, image: &RgbaImage) -> Result<()> {
+    let mut bytes = Vec::new();
+    image::DynamicImage::ImageRgba8(image.clone())
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::format(path, format!("encoding PNG: {e}")))?;
+    io::write_atomic_bytes(path, &bytes)
+}
+
+/// Writes each reconstruction of `result` under `dir` (`points.ply`, `mesh.obj`, `preview.png`,
+/// with a `-K` suffix past the first) and returns the JSON summary.
+pub fn write_result(
+    dir: &Path,
+    input: &RgbaImage,
+    result: &ImageReconstruction,
+    reconstructor: &Reconstructor,
+    view: &ViewParams,
+) -> Result<serde_json::Value> {
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+    let mut outputs = Vec::new();
+    for (k, r) in result.reconstructions.iter().enumerate() {
+        let suffix = if k == 0 { String::new() } else { format!("-{k}") };
+        let cloud = deformnet::geometry::PointCloud::new(r.points.clone())?;
+        io::write_points(dir.join(format!("points{suffix}.ply")), &cloud)?;
+        io::write_obj(dir.join(format!("mesh{suffix}.obj")), &r.mesh)?;
+        let template_mesh = reconstructor.template_mesh(&r.template)?;
+        write_png(&dir.join(format!("preview{suffix}.png")), &preview(input, &template_mesh, &r.mesh, view)?)?;
+        outputs.push(serde_json::json!({
+            "template": { "category": r.template.category.name(), "id": r.template.id, "distance": r.distance },
+            "points": r.points.len(),
+            "files": [format!("points{suffix}.ply"), format!("mesh{suffix}.obj"), format!("preview{suffix}.png")],
+        }));
+    }
+    let hits: Vec<serde_json::Value> =
+        result.hits.iter().map(|h| serde_json::json!({ "id": h.key.id, "distance": h.distance })).collect();
+    Ok(serde_json::json!({
+        "category": result.category.name(),
+        "category_source": result.category_source,
+        "retrieved": hits,
+        "reconstructions": outputs,
+        "timings_ms": result.timings,
+    }))
+}
+
+pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
+    let start = Instant::now();
+    let images = collect_images(&a.image)?;
+    if a.mask.is_some() && images.len() != 1 {
+        return Err(Error::InvalidArgument(format!("--mask goes with one image, got {}", images.len())));
+    }
+    let device = global.device()?;
+    let reconstructor = Reconstructor::load(&a.model, &device)?;
+    let load_ms = start.elapsed().as_secs_f64() * 1e3;
+    let options = ReconstructOptions { category: a.category, templates: a.k, points: a.points, deform: !a.no_deform };
+    let mut summaries = Vec::new();
+    let mut failures = 0;
+    for path in &images {
+        let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image").to_string();
+        let t = Instant::now();
+        let outcome = load_input(path, a.mask.as_deref()).and_then(|(input, mask)| {
+            let result = reconstructor.reconstruct(&input, &options)?;
+            let mut json = write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view())?;
+            json["image"] = path.display().to_string().into();
+            json["mask"] = serde_json::to_value(mask).unwrap_or_default();
+            json["total_ms"] = (t.elapsed().as_secs_f64() * 1e3).into();
+            Ok(json)
+        });
+        match outcome {
+            Ok(json) => {
+                let r = &json["reconstructions"][0]["template"];
+                println!("{}: {} from template {}", path.display(), json["category"], r["id"]);
+                io::write_atomic_bytes(a.out.join(&stem).join("summary.json"), json.to_string().as_bytes())?;
+                summaries.push(json);
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                failures += 1;
+            }
+        }
+    }
+    let total = serde_json::json!({
+        "model": a.model.display().to_string(),
+        "model_load_ms": load_ms,
+        "images": summaries,
+        "failed": failures,
+        "seconds": start.elapsed().as_secs_f64(),
+    });
+    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
+    io::write_atomic_bytes(
+        a.out.join("summary.json"),
+        serde_json::to_string_pretty(&total).unwrap_or_default().as_bytes(),
+    )?;
+    if failures > 0 {
+        return Err(Error::InvalidArgument(format!("{failures} of {} images failed (see above)", images.len())));
+    }
+    Ok(())
+}

@@ -1,0 +1,159 @@
+//! A model bundle: everything a reconstruction needs, in one folder that loads on any backend.
+//!
+//! ```text
+//! deformnet.json          BundleConfig: format version, network, template preparation, provenance
+//! deformnet.bpk           DeformNet weights (burnpack)
+//! embedding.json/.bpk     the retrieval embedding network
+//! retrieval_index.*       the keys of the template library's shapes
+//! templates/              the template library: ShapeNetCore.v1/ meshes and ShapeNetVox32/ grids
+//! ```
+
+use std::path::{Path, PathBuf};
+
+use burn::module::Module;
+use serde::{Deserialize, Serialize};
+
+use crate::data::cache::PrepareConfig;
+use crate::data::{DatasetRoots, IndexOptions, ShapeIndex};
+use crate::model::{DeformNet, DeformNetConfig};
+use crate::progress::Progress;
+use crate::retrieval::{EMBEDDING_CONFIG_FILE, EMBEDDING_WEIGHTS_FILE, RetrievalIndex};
+use crate::train::deformnet::load_trained;
+use crate::{Error, Result};
+
+pub const BUNDLE_CONFIG_FILE: &str = "deformnet.json";
+pub const BUNDLE_WEIGHTS_FILE: &str = "deformnet.bpk";
+pub const TEMPLATES_DIR: &str = "templates";
+/// Bumped when the bundle's files change meaning.
+pub const BUNDLE_FORMAT_VERSION: u32 = 1;
+
+/// The bundle's `deformnet.json`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct BundleConfig {
+    pub format_version: u32,
+    pub model: DeformNetConfig,
+    /// How the templates' points, voxels and lattices are computed (as the training cache did).
+    pub prepare: PrepareConfig,
+    /// Where the model came from: run folder, step, and what it was trained with.
+    pub provenance: serde_json::Value,
+}
+
+impl BundleConfig {
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join(BUNDLE_CONFIG_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let c: BundleConfig =
+            serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not a DeformNet bundle: {e}")))?;
+        if c.format_version != BUNDLE_FORMAT_VERSION {
+            return Err(Error::format(
+                &path,
+                format!("bundle format {} but this build reads format {BUNDLE_FORMAT_VERSION}", c.format_version),
+            ));
+        }
+        c.model.validate().map_err(|e| e.in_file(&path))?;
+        c.prepare.validate().map_err(|e| e.in_file(&path))?;
+        Ok(c)
+    }
+
+    /// The network with the bundle's weights on `device`.
+    ///
+    /// # Errors
+    /// A weights file that is missing, truncated or made for another config (burn-store names
+    /// the tensor that does not fit).
+    pub fn load_model(&self, dir: &Path, device: &burn::tensor::Device) -> Result<DeformNet> {
+        let path = dir.join(BUNDLE_WEIGHTS_FILE);
+        self.model
+            .init(device)?
+            .try_load_file(&path)
+            .map_err(|e| Error::format(&path, format!("cannot load the weights for this config: {e}")))
+    }
+
+    /// The template library's roots inside the bundle.
+    pub fn template_roots(dir: &Path) -> DatasetRoots {
+        DatasetRoots { renderings: None, ..DatasetRoots::synthetic(dir.join(TEMPLATES_DIR)) }
+    }
+}
+
+/// What [`export_bundle`] packs.
+pub struct ExportSource<'a> {
+    /// A `deformnet train` run, and its checkpoint (default: the best, else the newest).
+    pub run: &'a Path,
+    pub step: Option<u64>,
+    /// The retrieval run (embedding network and the index of the train split).
+    pub retrieval: &'a Path,
+    /// The dataset the templates come from (with meshes and voxels).
+    pub dataset: &'a DatasetRoots,
+    /// The cache settings the model was trained with.
+    pub prepare: &'a PrepareConfig,
+    /// Templates per category kept (the index's shapes, in its order); `None`: all.
+    pub per_category: Option<usize>,
+}
+
+/// Writes a bundle into `out` (created; refused when it already holds one). The library is
+/// the retrieval index's shapes (at most `per_category` of each category), their meshes and
+/// grids copied from the dataset, and the index restricted to them.
+pub fn export_bundle(source: &ExportSource, out: &Path, progress: &dyn Progress) -> Result<BundleConfig> {
+    if out.join(BUNDLE_CONFIG_FILE).exists() {
+        return Err(Error::InvalidArgument(format!("{} already holds a bundle; choose another folder", out.display())));
+    }
+    let device = burn::tensor::Device::flex();
+    let (model, train_config, step) = load_trained(source.run, source.step, &device)?;
+    let index = RetrievalIndex::load(source.retrieval)?;
+    let options = IndexOptions { require_voxels: true, ..IndexOptions::default() };
+    let shapes = ShapeIndex::scan(source.dataset, &options, progress)?;
+
+    let mut kept = Vec::new();
+    let mut counts = [0usize; 5];
+    for (i, key) in index.shapes().iter().enumerate() {
+        let c = key.category.index();
+        if source.per_category.is_some_and(|n| counts[c] >= n) {
+            continue;
+        }
+        let Some(record) = shapes.records().iter().find(|r| &r.key == key) else { continue };
+        counts[c] += 1;
+        kept.push((record, index.key(i).to_vec()));
+    }
+    if kept.is_empty() {
+        return Err(Error::InvalidArgument("none of the index's shapes has a mesh and voxels in the dataset".into()));
+    }
+
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let roots = BundleConfig::template_roots(out);
+    progress.start("templates", kept.len() as u64);
+    for (record, _) in &kept {
+        let copy = |from: Option<&PathBuf>, to: Option<PathBuf>| -> Result<()> {
+            let (Some(from), Some(to)) = (from, to) else { return Ok(()) };
+            if let Some(dir) = to.parent() {
+                std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
+            }
+            std::fs::copy(from, &to).map(|_| ()).map_err(|e| Error::io(from, e))
+        };
+        copy(record.mesh.as_ref(), roots.mesh_path(&record.key))?;
+        copy(record.voxels.as_ref(), roots.voxel_path(&record.key))?;
+        progress.advance(1);
+    }
+    progress.finish();
+    let keys: Vec<_> = kept.iter().map(|(r, k)| (r.key.clone(), k.clone())).collect();
+    RetrievalIndex::from_view_embeddings(index.config().clone(), keys)?.save(out)?;
+    for name in [EMBEDDING_CONFIG_FILE, EMBEDDING_WEIGHTS_FILE] {
+        let from = source.retrieval.join(name);
+        std::fs::copy(&from, out.join(name)).map_err(|e| Error::io(&from, e))?;
+    }
+    let weights = out.join(BUNDLE_WEIGHTS_FILE);
+    model.save_file(&weights).map_err(|e| Error::format(&weights, e.to_string()))?;
+    let config = BundleConfig {
+        format_version: BUNDLE_FORMAT_VERSION,
+        model: train_config.model.clone(),
+        prepare: source.prepare.clone(),
+        provenance: serde_json::json!({
+            "run": source.run.display().to_string(),
+            "step": step,
+            "templates": train_config.templates,
+            "retrieval": source.retrieval.display().to_string(),
+            "library_shapes": kept.len(),
+        }),
+    };
+    let json = serde_json::to_vec_pretty(&config).map_err(|e| Error::InvalidArgument(e.to_string()))?;
+    crate::io::write_atomic_bytes(out.join(BUNDLE_CONFIG_FILE), &json)?;
+    Ok(config)
+}
