@@ -1,0 +1,191 @@
+//! The shipped model bundle end to end: the library and the binary give the same outputs, the
+//! backends agree, users' image formats work, and damaged bundles or inputs are clear errors.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use burn::tensor::Device;
+use deformnet::data::Category;
+use deformnet::data::synth::{SynthConfig, write_synthetic};
+use deformnet::progress::NoProgress;
+use deformnet::reconstruct::{BUNDLE_CONFIG_FILE, BUNDLE_WEIGHTS_FILE, ReconstructOptions, Reconstructor};
+use image::{Rgba, RgbaImage};
+
+fn shipped() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/synth-small")
+}
+
+/// One new synthetic chair's first rendering (seed 5: not a training shape).
+fn chair_rendering(dir: &Path) -> PathBuf {
+    let config =
+        SynthConfig { per_category: 1, views: 1, seed: 5, categories: vec![Category::Chair], ..SynthConfig::default() };
+    let summary = write_synthetic(dir.join("synth"), &config, &NoProgress).unwrap();
+    let root = summary.roots.renderings.unwrap().join(Category::Chair.synset());
+    let shape = std::fs::read_dir(&root).unwrap().flatten().next().unwrap().path();
+    shape.join("rendering").join("00.png")
+}
+
+fn deformnet(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_deformnet"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .unwrap()
+}
+
+fn max_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
+    assert_eq!(a.len(), b.len());
+    a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |i| (p[i] - q[i]).abs())).fold(0.0, f32::max)
+}
+
+#[test]
+fn library_binary_and_backends_give_the_same_reconstruction() {
+    let dir = tempfile::tempdir().unwrap();
+    let image_path = chair_rendering(dir.path());
+    let image = deformnet::io::load_image_rgba(&image_path).unwrap();
+    let options = ReconstructOptions::default();
+    let flex = Reconstructor::load(shipped(), &Device::flex()).unwrap();
+    let a = flex.reconstruct(&image, &options).unwrap();
+    assert_eq!(a.category, Category::Chair, "a chair's image retrieves chairs");
+    let ra = &a.reconstructions[0];
+    assert_eq!(ra.points.len(), 1024);
+    assert!(max_diff(&ra.points, &ra.template_points) > 1e-3, "the template was deformed");
+
+    #[allow(deprecated)]
+    let ndarray = Reconstructor::load(shipped(), &Device::ndarray()).unwrap();
+    let b = ndarray.reconstruct(&image, &options).unwrap();
+    assert_eq!(b.reconstructions[0].template, ra.template);
+    let d = max_diff(&b.reconstructions[0].points, &ra.points);
+    assert!(d < 1e-3, "ndarray vs flex: {d}");
+
+    // The binary, a fresh process, writes the same cloud.
+    let out = dir.path().join("out");
+    let o = deformnet(&[
+        "reconstruct",
+        "--model",
+        shipped().to_str().unwrap(),
+        "--image",
+        image_path.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let written = deformnet::io::read_points(out.join("00").join("points.ply")).unwrap();
+    let d = max_diff(written.points(), &ra.points);
+    assert!(d < 1e-5, "binary vs library: {d}");
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("00").join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["reconstructions"][0]["template"]["id"], ra.template.id.as_str());
+    let mesh = deformnet::io::read_mesh(out.join("00").join("mesh.obj")).unwrap();
+    assert!(!mesh.triangles().is_empty());
+}
+
+#[test]
+fn users_image_formats_work_or_fail_clearly() {
+    let dir = tempfile::tempdir().unwrap();
+    let rendering = deformnet::io::load_image_rgba(chair_rendering(dir.path())).unwrap();
+    // The rendering on a plain grey background, no alpha, at several sizes and formats.
+    let flat = RgbaImage::from_fn(137, 137, |x, y| {
+        let p = rendering.get_pixel(x, y);
+        if p[3] < 128 { Rgba([200, 200, 200, 255]) } else { Rgba([p[0], p[1], p[2], 255]) }
+    });
+    let save = |name: &str, img: image::DynamicImage| {
+        let p = dir.path().join(name);
+        img.save(&p).unwrap();
+        p
+    };
+    let rgb = image::DynamicImage::ImageRgba8(flat.clone()).to_rgb8();
+    let files = [
+        save("rgb.png", image::DynamicImage::ImageRgb8(rgb.clone())),
+        save("photo.jpg", image::DynamicImage::ImageRgb8(rgb.clone())),
+        save("gray.png", image::DynamicImage::ImageLuma8(image::DynamicImage::ImageRgb8(rgb.clone()).to_luma8())),
+        save(
+            "huge.png",
+            image::DynamicImage::ImageRgb8(image::imageops::resize(
+                &rgb,
+                2400,
+                2400,
+                image::imageops::FilterType::Nearest,
+            )),
+        ),
+        save(
+            "tiny.png",
+            image::DynamicImage::ImageRgb8(image::imageops::resize(
+                &rgb,
+                24,
+                24,
+                image::imageops::FilterType::Triangle,
+            )),
+        ),
+    ];
+    let out = dir.path().join("out");
+    let (model, out_s) = (shipped().display().to_string(), out.display().to_string());
+    let mut args = vec!["reconstruct", "--model", &model, "--out", &out_s, "--image"];
+    let names: Vec<String> = files.iter().map(|f| f.display().to_string()).collect();
+    args.extend(names.iter().map(String::as_str));
+    let o = deformnet(&args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in &files {
+        let stem = f.file_stem().unwrap().to_str().unwrap();
+        let s: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(out.join(stem).join("summary.json")).unwrap()).unwrap();
+        assert_eq!(s["mask"], "border-colour", "{stem}");
+        assert!(out.join(stem).join("points.ply").is_file(), "{stem}");
+    }
+
+    // A corrupt file and a blank image: errors naming the file; nothing written for them.
+    let corrupt = dir.path().join("corrupt.png");
+    std::fs::write(&corrupt, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let blank =
+        save("blank.png", image::DynamicImage::ImageRgb8(image::RgbImage::from_pixel(50, 50, image::Rgb([9, 9, 9]))));
+    for (bad, says) in [(&corrupt, "not a readable image"), (&blank, "no object found")] {
+        let o = deformnet(&[
+            "reconstruct",
+            "--model",
+            shipped().to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--image",
+            bad.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(bad.file_name().unwrap().to_str().unwrap()) && err.contains(says),
+            "{err}"
+        );
+        assert!(!out.join(bad.file_stem().unwrap()).exists(), "{err}");
+    }
+}
+
+#[test]
+fn damaged_or_foreign_bundles_are_clear_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let copy = dir.path().join("bundle");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(shipped()).unwrap().flatten() {
+        if e.file_type().unwrap().is_file() {
+            std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
+        }
+    }
+    // The library is found relative to the bundle: link it instead of copying 20 MB.
+    std::os::unix::fs::symlink(shipped().join("templates"), copy.join("templates")).unwrap();
+    assert!(Reconstructor::load(&copy, &Device::flex()).is_ok());
+
+    let weights = copy.join(BUNDLE_WEIGHTS_FILE);
+    let bytes = std::fs::read(&weights).unwrap();
+    std::fs::write(&weights, &bytes[..bytes.len() / 2]).unwrap();
+    let e = Reconstructor::load(&copy, &Device::flex()).err().unwrap().to_string();
+    assert!(e.contains(BUNDLE_WEIGHTS_FILE), "{e}");
+    std::fs::write(&weights, &bytes).unwrap();
+
+    let config_path = copy.join(BUNDLE_CONFIG_FILE);
+    let mut config: serde_json::Value = serde_json::from_slice(&std::fs::read(&config_path).unwrap()).unwrap();
+    config["model"]["bottleneck"] = 7.into();
+    std::fs::write(&config_path, config.to_string()).unwrap();
+    let e = Reconstructor::load(&copy, &Device::flex()).err().unwrap().to_string();
+    assert!(e.contains(BUNDLE_WEIGHTS_FILE) && e.contains("for this config"), "{e}");
+    config["format_version"] = 99.into();
+    std::fs::write(&config_path, config.to_string()).unwrap();
+    let e = Reconstructor::load(&copy, &Device::flex()).err().unwrap().to_string();
+    assert!(e.contains(BUNDLE_CONFIG_FILE) && e.contains("format 99"), "{e}");
+}
