@@ -188,6 +188,17 @@ pub fn pin_allocator_thresholds() -> &'static str {
     }
 }
 
+/// Seeds `device`'s generator and runs `init` (a module's initialization) with no other
+/// seeded initialization in between: burn's generator is global per backend, so two threads
+/// that seed and initialize at once would each draw from the other's stream. The training
+/// loops initialize through this; do the same where a seeded initialization must be reproducible.
+pub fn init_seeded<T>(device: &Device, seed: u64, init: impl FnOnce() -> T) -> T {
+    static LOCK: Mutex<()> = Mutex::new(());
+    let _guard = LOCK.lock().unwrap_or_else(|p| p.into_inner());
+    device.seed(seed);
+    init()
+}
+
 /// Threads rayon (and so the CPU backends) use.
 pub fn cpu_threads() -> usize {
     rayon::current_num_threads()

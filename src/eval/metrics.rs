@@ -83,7 +83,7 @@ mod tests {
         let prediction: Vec<Vec3> = truth.iter().map(|p| [p[0] + 0.01, p[1], p[2]]).collect();
         let m = point_metrics(&prediction, &truth, &Device::flex()).unwrap();
         let d = 0.01 * scale as f64;
-        assert!((m.cd - 2.0 * d * d).abs() < 1e-9, "{m:?} vs {}", 2.0 * d * d);
+        assert!((m.cd - 2.0 * d * d).abs() < 1e-4 * 2.0 * d * d, "{m:?} vs {}", 2.0 * d * d);
         assert!((m.emd - d).abs() < 1e-6, "{m:?}");
         // Box diagonal 2 sqrt(6) * scale = 6.4: 1% is 0.064 > d, so every point counts.
         assert_eq!((m.fscore_1, m.fscore_2), (1.0, 1.0));

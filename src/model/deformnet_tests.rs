@@ -87,9 +87,8 @@ fn zero_offsets_give_back_the_template() {
 #[test]
 fn overfits_one_batch() {
     let device = Device::flex().autodiff();
-    device.seed(3);
     let config = tiny();
-    let mut net = config.init(&device).unwrap();
+    let mut net = crate::backend::init_seeded(&device, 3, || config.init(&device)).unwrap();
     let templates = [cloud(256, 5), cloud(256, 6)];
     let refs: Vec<&[Vec3]> = templates.iter().map(|t| t.as_slice()).collect();
     let basis = FfdBasis::from_templates(&refs, [3, 3, 3], &device).unwrap();
@@ -108,4 +107,27 @@ fn overfits_one_batch() {
     }
     let (start, end) = (losses[0], *losses.last().unwrap());
     assert!(end < 0.25 * start, "Chamfer {start} -> {end}");
+}
+
+/// The same weights and inputs give the same offsets on ndarray, flex and wgpu.
+#[test]
+fn backends_agree_on_the_forward() {
+    let flex = Device::flex();
+    let config = tiny();
+    let net = crate::backend::init_seeded(&flex, 8, || config.init(&flex)).unwrap();
+    let (images, voxels) = inputs(&config, 2, &flex);
+    let want: Vec<f32> = read_vec("test", net.forward(images.clone(), voxels.clone())).unwrap();
+    #[allow(deprecated)]
+    let mut others = vec![("ndarray", Device::ndarray())];
+    if let Some(w) = crate::backend::test_wgpu_device() {
+        others.push(("wgpu", w));
+    }
+    for (name, device) in others {
+        let moved = net.clone().to_device(&device);
+        let out = moved.forward(images.clone().to_device(&device), voxels.clone().to_device(&device));
+        let got: Vec<f32> = read_vec("test", out).unwrap();
+        let worst = got.iter().zip(&want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+        let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs()));
+        assert!(worst <= 1e-3 * scale.max(1e-3), "{name}: worst difference {worst} (offsets up to {scale})");
+    }
 }

@@ -14,8 +14,7 @@ struct Tiny {
 }
 
 fn tiny(inputs: usize, seed: u64, device: &Device) -> Tiny {
-    device.seed(seed);
-    Tiny { fc: LinearConfig::new(inputs, 1).init(device) }
+    crate::backend::init_seeded(device, seed, || Tiny { fc: LinearConfig::new(inputs, 1).init(device) })
 }
 
 fn fresh_optimizer() -> ModuleOptimizer {

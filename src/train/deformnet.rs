@@ -226,8 +226,8 @@ pub fn train_deformnet(
     std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
     record_config(run, config)?;
 
-    ad.seed(config.seed);
-    let fresh = (config.model.init(&ad)?, config.optimizer(), config.scheduler()?);
+    let model = crate::backend::init_seeded(&ad, config.seed, || config.model.init(&ad))?;
+    let fresh = (model, config.optimizer(), config.scheduler()?);
     let (mut model, mut optimizer, mut scheduler, mut state) = match session.start {
         Start::Fresh => {
             let rng = ChaCha8Rng::seed_from_u64(config.seed);

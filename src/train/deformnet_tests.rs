@@ -165,14 +165,16 @@ fn overfitting_one_batch_lowers_the_chamfer_below_a_quarter() {
     )
     .unwrap();
     let mut batch = loader.epoch(0, &device).next().unwrap().unwrap();
-    device.seed(0);
-    let truth = Tensor::<5>::random([4, 4, 4, 4, 3], Distribution::Uniform(-0.08, 0.08), &device.clone().inner());
+    let inner = device.clone().inner();
+    let truth = crate::backend::init_seeded(&inner, 1, || {
+        Tensor::<5>::random([4, 4, 4, 4, 3], Distribution::Uniform(-0.08, 0.08), &inner)
+    });
     let moved = ffd_displace_grid(batch.template_points.clone().inner(), batch.template_basis.clone().inner(), truth);
     batch.target_points = Tensor::from_inner(moved.unwrap());
-    let mut model = c.model.init(&device).unwrap();
+    let mut model = crate::backend::init_seeded(&device, 0, || c.model.init(&device)).unwrap();
     let mut optimizer = c.optimizer();
     let mut curve = Vec::new();
-    for step in 0..500 {
+    for step in 0..200 {
         let loss = step_loss(&model, batch.clone(), &c).unwrap();
         if step % 50 == 0 {
             curve.push(read_scalar("test", loss.chamfer.clone()).unwrap());

@@ -130,8 +130,7 @@ pub fn train_retrieval(
             }
             config.validate(train)?;
             std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
-            ad.seed(config.seed);
-            let net = config.net.init(&ad);
+            let net = crate::backend::init_seeded(&ad, config.seed, || config.net.init(&ad));
             let state = TrainState { config: config.clone(), step: 0, recent_loss: f32::NAN, recalls: Vec::new() };
             (state, net, AdamConfig::new().init())
         }
