@@ -8,7 +8,7 @@ use std::time::Instant;
 use deformnet::data::batch::{DatasetConfig, ImageConfig, ShapeViewDataset, TemplatePool, TemplateSampler};
 use deformnet::data::cache::ShapeCache;
 use deformnet::data::{ShapeRecord, Subset};
-use deformnet::eval::{EvalModels, EvalOptions, evaluate_reconstruction, table1_markdown};
+use deformnet::eval::{EvalModels, EvalOptions, evaluate_reconstruction, table_markdown};
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RetrievalIndex};
 use deformnet::train::deformnet::{TemplateChoice, load_trained};
@@ -27,6 +27,10 @@ pub struct EvalArgs {
     /// A run trained with `--no-retrieval`, for the No Rtrv column.
     #[arg(long)]
     pub no_retrieval_checkpoint: Option<PathBuf>,
+    /// Ablation variants for Table 2, as NAME=RUN (e.g. "no skips=runs/noskip"), each on the same
+    /// retrieved templates as the main run.
+    #[arg(long, value_parser = parse_variant)]
+    pub variant: Vec<(String, PathBuf)>,
     /// The retrieval run (embedding and train index); default: the one the run was trained with.
     #[arg(long)]
     pub retrieval: Option<PathBuf>,
@@ -49,6 +53,11 @@ pub struct EvalArgs {
     pub seed: u64,
 }
 
+fn parse_variant(s: &str) -> std::result::Result<(String, PathBuf), String> {
+    let (name, run) = s.split_once('=').ok_or_else(|| format!("expected NAME=RUN, got {s:?}"))?;
+    Ok((name.trim().to_string(), PathBuf::from(run)))
+}
+
 fn retrieval_run(a: &EvalArgs, templates: &TemplateChoice) -> Result<PathBuf> {
     match (&a.retrieval, templates) {
         (Some(r), _) => Ok(r.clone()),
@@ -69,6 +78,11 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
     {
         return Err(Error::InvalidArgument("the two runs take images of different sizes".into()));
     }
+    let variants: Vec<(String, deformnet::model::DeformNet, u64)> = a
+        .variant
+        .iter()
+        .map(|(n, r)| load_trained(r, None, &device).map(|(m, _, s)| (n.clone(), m, s)))
+        .collect::<Result<_>>()?;
     let retrieval = retrieval_run(&a, &config.templates)?;
     let index = RetrievalIndex::load(&retrieval)?;
     let embedder = Embedder::load(&retrieval, &device)?;
@@ -89,6 +103,7 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
     let models = EvalModels {
         model: &model,
         no_retrieval: no_retrieval.as_ref().map(|(m, _, _)| m),
+        variants: variants.iter().map(|(n, m, _)| (n.clone(), m)).collect(),
         embedder: &embedder,
         index: &index,
     };
@@ -108,6 +123,7 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         "checkpoint_step": step,
         "no_retrieval_checkpoint": a.no_retrieval_checkpoint.as_ref().map(|p| p.display().to_string()),
         "no_retrieval_step": no_retrieval.as_ref().map(|(_, _, s)| s),
+        "variants": a.variant.iter().zip(&variants).map(|((n, r), (_, _, s))| serde_json::json!({"name": n, "run": r.display().to_string(), "step": s})).collect::<Vec<_>>(),
         "retrieval": retrieval.display().to_string(),
         "seconds": seconds,
         "command": command.join(" "),
@@ -115,23 +131,40 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
     let json = serde_json::json!({ "run": header, "rows": results.rows, "items": results.items });
     write(&a.out.join("results.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;
-    let md = format!(
-        "# Evaluation\n\n{} test shapes x {} views ({} images) of `{}`, split test; model `{}` at step {step}{}; \
+    let table = |name: &str| -> Vec<deformnet::eval::ResultRow> {
+        results.rows.iter().filter(|r| r.table == name).cloned().collect()
+    };
+    let images = results.items.iter().filter(|i| i.method == "Ours").count();
+    let mut md = format!(
+        "# Evaluation\n\n{} test shapes x {} views ({images} images) of `{}`, split test; model `{}` at step {step}{}; \
          retrieval `{}`. Metrics under the hemisphere normalization of the ground truth, 1024 points: CD (squared \
          distances, mean per cloud, both directions summed), exact EMD (mean matched distance), F-score at 1% and 2% \
-         of the box diagonal. Made by `{}` in {seconds:.0} s.\n\n## Table 1\n\n{}",
+         of the box diagonal. Category rows are means over images, the mean row the mean of the categories. \
+         Made by `{}` in {seconds:.0} s.\n\n## Table 1: Ours, Rtrv (the retrieved template undeformed), No Rtrv\n\n{}",
         test.len(),
         a.views,
-        results.items.len() / if no_retrieval.is_some() { 3 } else { 2 },
         header["dataset"],
         a.checkpoint.display(),
         a.no_retrieval_checkpoint.as_ref().map_or(String::new(), |p| format!(", No Rtrv model `{}`", p.display())),
         retrieval.display(),
         header["command"].as_str().unwrap_or_default(),
-        table1_markdown(&results.rows)
+        table_markdown(&table("table1"), "Rtrv")
     );
+    if !variants.is_empty() {
+        let runs: Vec<String> = a
+            .variant
+            .iter()
+            .zip(&variants)
+            .map(|((n, r), (_, _, s))| format!("{n}: `{}` at step {s}", r.display()))
+            .collect();
+        md += &format!(
+            "\n## Table 2: ablation ({}), all on the same retrieved templates\n\n{}",
+            runs.join("; "),
+            table_markdown(&table("table2"), "Ours")
+        );
+    }
     write(&a.out.join("report.md"), &md)?;
-    println!("{}", table1_markdown(&results.rows));
+    println!("{md}");
     println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
     Ok(())
 }

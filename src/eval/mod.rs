@@ -6,5 +6,5 @@ pub mod retrieval;
 
 pub use metrics::{PointMetrics, point_metrics};
 pub use reconstruction::{
-    EvalModels, EvalOptions, EvalResults, Method, ResultRow, evaluate_reconstruction, table1_markdown,
+    EvalModels, EvalOptions, EvalResults, Method, ResultRow, evaluate_reconstruction, table_markdown, table_rows,
 };

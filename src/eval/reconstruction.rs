@@ -45,6 +45,8 @@ impl Method {
 pub struct EvalModels<'a> {
     pub model: &'a DeformNet,
     pub no_retrieval: Option<&'a DeformNet>,
+    /// Other models on the same retrieved templates (the ablations), by name.
+    pub variants: Vec<(String, &'a DeformNet)>,
     pub embedder: &'a Embedder,
     pub index: &'a RetrievalIndex,
 }
@@ -66,7 +68,8 @@ impl Default for EvalOptions {
 /// One image's reconstruction by one method.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ItemResult {
-    pub method: Method,
+    /// [`Method::name`], or a variant's name.
+    pub method: String,
     pub category: &'static str,
     pub target: String,
     pub view: usize,
@@ -79,7 +82,7 @@ pub struct ItemResult {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ResultRow {
     pub table: &'static str,
-    pub method: &'static str,
+    pub method: String,
     pub category: String,
     pub cd: f64,
     pub emd: f64,
@@ -110,8 +113,8 @@ struct Prediction {
 }
 
 impl Prediction {
-    fn points(&self, method: Method) -> &[f32] {
-        if method == Method::Rtrv { &self.undeformed } else { &self.deformed }
+    fn points(&self, undeformed: bool) -> &[f32] {
+        if undeformed { &self.undeformed } else { &self.deformed }
     }
 }
 
@@ -154,7 +157,9 @@ pub fn evaluate_reconstruction(
     device: &Device,
     progress: &dyn Progress,
 ) -> Result<EvalResults> {
-    let mut predictions: Vec<(Vec<Method>, Prediction)> = Vec::new();
+    let mut predictions: Vec<(Vec<(String, bool)>, Prediction)> = Vec::new();
+    // (method name, whether it shows the undeformed template) per prediction.
+    let name = |m: Method| (m.name().to_string(), m == Method::Rtrv);
     progress.start("predict", options.rounds as u64);
     for r in 0..options.rounds {
         let seed = options.seed + r as u64;
@@ -162,26 +167,32 @@ pub fn evaluate_reconstruction(
         let probe = dataset(random(), seed)?;
         let sampler = RetrievalSampler::for_images(models.index, models.embedder, &probe, 0, seed)?;
         let retrieved = probe.with_sampler(Box::new(sampler));
+        for (variant, m) in &models.variants {
+            let sampler =
+                RetrievalSampler::for_images(models.index, models.embedder, &dataset(random(), seed)?, 0, seed)?;
+            let p = predict(m, dataset(Box::new(sampler), seed)?, options.batch_size, device)?;
+            predictions.extend(p.into_iter().map(|p| (vec![(variant.clone(), false)], p)));
+        }
         let ours = predict(models.model, retrieved, options.batch_size, device)?;
-        predictions.extend(ours.into_iter().map(|p| (vec![Method::Ours, Method::Rtrv], p)));
+        predictions.extend(ours.into_iter().map(|p| (vec![name(Method::Ours), name(Method::Rtrv)], p)));
         if let Some(m) = models.no_retrieval {
             let p = predict(m, dataset(random(), seed)?, options.batch_size, device)?;
-            predictions.extend(p.into_iter().map(|p| (vec![Method::NoRtrv], p)));
+            predictions.extend(p.into_iter().map(|p| (vec![name(Method::NoRtrv)], p)));
         }
         progress.advance(1);
     }
     progress.finish();
 
-    let jobs: Vec<(Method, &Prediction)> =
-        predictions.iter().flat_map(|(methods, p)| methods.iter().map(move |&m| (m, p))).collect();
+    let jobs: Vec<(&(String, bool), &Prediction)> =
+        predictions.iter().flat_map(|(methods, p)| methods.iter().map(move |m| (m, p))).collect();
     progress.start("metrics", jobs.len() as u64);
     let items: Vec<ItemResult> = jobs
         .par_iter()
-        .map(|&(method, p)| {
-            let metrics = point_metrics(&vec3s_from_flat(p.points(method)), &vec3s_from_flat(&p.truth), device)?;
+        .map(|&((method, undeformed), p)| {
+            let metrics = point_metrics(&vec3s_from_flat(p.points(*undeformed)), &vec3s_from_flat(&p.truth), device)?;
             progress.advance(1);
             Ok(ItemResult {
-                method,
+                method: method.clone(),
                 category: p.category.name(),
                 target: p.target.clone(),
                 view: p.view,
@@ -191,25 +202,32 @@ pub fn evaluate_reconstruction(
         })
         .collect::<Result<_>>()?;
     progress.finish();
-    Ok(EvalResults { rows: table_rows("table1", &items), items })
+    let mut rows = table_rows("table1", &items, &[Method::Ours.name(), Method::Rtrv.name(), Method::NoRtrv.name()]);
+    let mut ablation = vec![Method::Ours.name()];
+    ablation.extend(models.variants.iter().map(|(n, _)| n.as_str()));
+    if ablation.len() > 1 {
+        rows.extend(table_rows("table2", &items, &ablation));
+    }
+    Ok(EvalResults { rows, items })
 }
 
-/// Per-category means per method, then the mean of the category means.
-pub fn table_rows(table: &'static str, items: &[ItemResult]) -> Vec<ResultRow> {
-    let mut groups: BTreeMap<(Method, usize), Vec<&ItemResult>> = BTreeMap::new();
+/// Per-category means of each of `methods` (in that order), then the mean of the category means.
+pub fn table_rows(table: &'static str, items: &[ItemResult], methods: &[&str]) -> Vec<ResultRow> {
+    let mut groups: BTreeMap<(usize, usize), Vec<&ItemResult>> = BTreeMap::new();
     for it in items {
+        let Some(m) = methods.iter().position(|m| *m == it.method) else { continue };
         let c = Category::ALL.iter().position(|c| c.name() == it.category).unwrap_or(0);
-        groups.entry((it.method, c)).or_default().push(it);
+        groups.entry((m, c)).or_default().push(it);
     }
     let mut rows = Vec::new();
-    let mut by_method: BTreeMap<Method, Vec<ResultRow>> = BTreeMap::new();
-    for ((method, c), group) in &groups {
+    let mut by_method: BTreeMap<usize, Vec<ResultRow>> = BTreeMap::new();
+    for ((m, c), group) in &groups {
         let n = group.len() as f64;
         let mean = |f: &dyn Fn(&PointMetrics) -> f64| group.iter().map(|i| f(&i.metrics)).sum::<f64>() / n;
         let shapes: BTreeSet<&str> = group.iter().map(|i| i.target.as_str()).collect();
         let row = ResultRow {
             table,
-            method: method.name(),
+            method: methods[*m].to_string(),
             category: Category::ALL[*c].name().to_string(),
             cd: mean(&|m| m.cd),
             emd: mean(&|m| m.emd),
@@ -218,15 +236,15 @@ pub fn table_rows(table: &'static str, items: &[ItemResult]) -> Vec<ResultRow> {
             n_shapes: shapes.len(),
             n_images: group.len(),
         };
-        by_method.entry(*method).or_default().push(row.clone());
+        by_method.entry(*m).or_default().push(row.clone());
         rows.push(row);
     }
-    for (method, cats) in by_method {
+    for (m, cats) in by_method {
         let n = cats.len() as f64;
         let mean = |f: &dyn Fn(&ResultRow) -> f64| cats.iter().map(f).sum::<f64>() / n;
         rows.push(ResultRow {
             table,
-            method: method.name(),
+            method: methods[m].to_string(),
             category: "mean".into(),
             cd: mean(&|r| r.cd),
             emd: mean(&|r| r.emd),
@@ -239,36 +257,40 @@ pub fn table_rows(table: &'static str, items: &[ItemResult]) -> Vec<ResultRow> {
     rows
 }
 
-/// Table 1 as Markdown: per category, CD and EMD of each method and Ours / Rtrv, then the F-scores.
-pub fn table1_markdown(rows: &[ResultRow]) -> String {
-    let methods: Vec<&str> = [Method::Ours, Method::Rtrv, Method::NoRtrv]
-        .iter()
-        .map(|m| m.name())
-        .filter(|m| rows.iter().any(|r| r.method == *m))
-        .collect();
+/// A table of `rows` as Markdown: per category, CD and EMD of each method and each method's CD
+/// over `baseline`'s, then the F-scores.
+pub fn table_markdown(rows: &[ResultRow], baseline: &str) -> String {
+    let mut methods: Vec<&str> = Vec::new();
     let mut categories: Vec<&str> = Vec::new();
     for r in rows {
+        if !methods.contains(&r.method.as_str()) {
+            methods.push(&r.method);
+        }
         if !categories.contains(&r.category.as_str()) {
             categories.push(&r.category);
         }
     }
     let get = |m: &str, c: &str| rows.iter().find(|r| r.method == m && r.category == c);
-    let mut s = String::new();
-    let head = |metric: &str| methods.iter().map(|m| format!("{m} {metric}")).collect::<Vec<_>>().join(" | ");
-    s += &format!("| category | {} | {} | Ours/Rtrv CD | shapes |\n", head("CD"), head("EMD"));
-    s += &format!("|---|{}---|---|\n", "---|".repeat(2 * methods.len()));
+    let others: Vec<&str> = methods.iter().copied().filter(|m| *m != baseline).collect();
+    let head = |metric: &str, ms: &[&str]| ms.iter().map(|m| format!("{m} {metric}")).collect::<Vec<_>>().join(" | ");
+    let ratios = others.iter().map(|m| format!("{m}/{baseline} CD")).collect::<Vec<_>>().join(" | ");
+    let mut s = format!("| category | {} | {} | {ratios} | shapes |\n", head("CD", &methods), head("EMD", &methods));
+    s += &format!("|---|{}---|\n", "---|".repeat(2 * methods.len() + others.len()));
     for c in &categories {
         let cell = |m: &str, f: fn(&ResultRow) -> f64| get(m, c).map_or("-".into(), |r| format!("{:.4}", f(r)));
         let cds: Vec<String> = methods.iter().map(|m| cell(m, |r| r.cd)).collect();
         let emds: Vec<String> = methods.iter().map(|m| cell(m, |r| r.emd)).collect();
-        let ratio = match (get("Ours", c), get("Rtrv", c)) {
-            (Some(o), Some(t)) if t.cd > 0.0 => format!("{:.3}", o.cd / t.cd),
-            _ => "-".into(),
-        };
-        let shapes = get("Ours", c).map_or(0, |r| r.n_shapes);
-        s += &format!("| {c} | {} | {} | {ratio} | {shapes} |\n", cds.join(" | "), emds.join(" | "));
+        let ratio: Vec<String> = others
+            .iter()
+            .map(|m| match (get(m, c), get(baseline, c)) {
+                (Some(o), Some(t)) if t.cd > 0.0 => format!("{:.3}", o.cd / t.cd),
+                _ => "-".into(),
+            })
+            .collect();
+        let shapes = get(methods[0], c).map_or(0, |r| r.n_shapes);
+        s += &format!("| {c} | {} | {} | {} | {shapes} |\n", cds.join(" | "), emds.join(" | "), ratio.join(" | "));
     }
-    s += &format!("\n| category | {} | {} |\n", head("F@1%"), head("F@2%"));
+    s += &format!("\n| category | {} | {} |\n", head("F@1%", &methods), head("F@2%", &methods));
     s += &format!("|---|{}\n", "---|".repeat(2 * methods.len()));
     for c in &categories {
         let cell = |m: &str, f: fn(&ResultRow) -> f64| get(m, c).map_or("-".into(), |r| format!("{:.3}", f(r)));
@@ -285,7 +307,7 @@ mod tests {
 
     fn item(method: Method, category: Category, target: &str, cd: f64) -> ItemResult {
         ItemResult {
-            method,
+            method: method.name().to_string(),
             category: category.name(),
             target: target.into(),
             view: 0,
@@ -305,7 +327,7 @@ mod tests {
             item(Method::Rtrv, Category::Chair, "a", 4.0),
             item(Method::Rtrv, Category::Car, "b", 8.0),
         ];
-        let rows = table_rows("table1", &items);
+        let rows = table_rows("table1", &items, &["Ours", "Rtrv", "No Rtrv"]);
         let find = |m: &str, c: &str| rows.iter().find(|r| r.method == m && r.category == c).unwrap();
         assert_eq!(
             (find("Ours", "chair").cd, find("Ours", "chair").n_images, find("Ours", "chair").n_shapes),
@@ -313,7 +335,7 @@ mod tests {
         );
         assert_eq!(find("Ours", "mean").cd, 4.0); // (2 + 6) / 2, not (1 + 3 + 6) / 3
         assert_eq!(find("Rtrv", "mean").emd, 12.0);
-        let md = table1_markdown(&rows);
+        let md = table_markdown(&rows, "Rtrv");
         assert!(md.contains("| chair | 2.0000 | 4.0000 | 4.0000 | 8.0000 | 0.500 | 1 |"), "{md}");
         assert!(md.contains("| mean | 4.0000 | 6.0000 | 8.0000 | 12.0000 | 0.667 |"), "{md}");
     }

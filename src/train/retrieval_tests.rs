@@ -41,7 +41,9 @@ fn a_few_hundred_steps_raise_recall_well_above_chance() {
     let (train, heldout) = (all.select_views(0..4), all.select_views(4..6));
     let config = tiny_config(300);
     let device = Device::flex();
-    let untrained = Embedder::new(&config.net.init(&device), config.net.clone(), &device);
+    // The network training starts from: same seed, same generator.
+    let net = crate::backend::init_seeded(&device, config.seed, || config.net.init(&device));
+    let untrained = Embedder::new(&net, config.net.clone(), &device);
     let before = heldout_recall(&untrained, &heldout, &config.net).unwrap();
     let run = tempfile::tempdir().unwrap();
     let state = train_retrieval(
@@ -59,8 +61,8 @@ fn a_few_hundred_steps_raise_recall_well_above_chance() {
         "held-out recall@1 untrained {:.3}, after 300 steps {:.3} (@5 {:.3})",
         before[0], after.recall_at_1, after.recall_at_5
     );
-    // Chance recall@1 is 1/20 = 0.05. Measured (seed 0): untrained 0.35 (a random net already
-    // sees each shape's colour), after 300 steps 0.75, recall@5 1.0.
+    // Chance recall@1 is 1/20 = 0.05. Measured (seed 0): untrained 0.05, after 300 steps 0.75,
+    // recall@5 1.0. (Unseeded random nets scored 0.35 to 0.55: they already see each shape's colour.)
     assert!(after.recall_at_1 >= 0.6, "recall@1 {:.2} (untrained {:.2})", after.recall_at_1, before[0]);
     assert!(after.recall_at_1 > before[0] + 0.25, "recall@1 {:.2} vs untrained {:.2}", after.recall_at_1, before[0]);
 
