@@ -163,10 +163,50 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
             table_markdown(&table("table2"), "Ours")
         );
     }
+    md += &figures(&a, &results.items)?;
     write(&a.out.join("report.md"), &md)?;
     println!("{md}");
     println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
     Ok(())
+}
+
+/// The sensitivity scatter and the training curves as PNGs beside the report; their Markdown.
+fn figures(a: &EvalArgs, items: &[deformnet::eval::reconstruction::ItemResult]) -> Result<String> {
+    use deformnet::eval::figures::{line_chart, scatter_with_diagonal};
+    use deformnet::eval::{RANDOM_TEMPLATE, paired_cd};
+    let mut md = String::from("\n## Figures\n");
+    let random = paired_cd(items, RANDOM_TEMPLATE, "No Rtrv");
+    let retrieved = paired_cd(items, "Rtrv", "Ours");
+    let (img, top) = scatter_with_diagonal(&[&random, &retrieved], 480);
+    super::reconstruct::write_png(&a.out.join("sensitivity.png"), &img)?;
+    md += &format!(
+        "\n![sensitivity](sensitivity.png)\n\nSensitivity to the template: x = CD(template, truth), y = CD(output, \
+         truth), both axes 0 to {top:.3}, grey y = x. Orange: No Rtrv on a random template ({} images); blue: Ours on the \
+         retrieved template ({} images). Below the diagonal the deformation helped.\n",
+        random.len(),
+        retrieved.len()
+    );
+    let log = a.checkpoint.join("metrics.jsonl");
+    if let Ok(text) = std::fs::read_to_string(&log) {
+        let rows: Vec<serde_json::Value> = text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
+        let series = |kind: &str, field: &str| -> Vec<(f64, f64)> {
+            rows.iter()
+                .filter(|r| r["kind"] == kind)
+                .filter_map(|r| Some((r["step"].as_f64()?, r[field].as_f64()?)))
+                .collect()
+        };
+        let (train, val, template) =
+            (series("train", "chamfer"), series("validation", "chamfer"), series("validation", "template_chamfer"));
+        let (img, (xm, ym)) = line_chart(&[&train, &val, &template], (640, 320));
+        super::reconstruct::write_png(&a.out.join("training_curves.png"), &img)?;
+        md += &format!(
+            "\n![training curves](training_curves.png)\n\nTraining curves of `{}`: x = step (0 to {xm:.0}), y = Chamfer \
+             (0 to {ym:.4}). Orange: training loss's Chamfer term (means over 25 steps); blue: validation Chamfer of the \
+             output; green: validation Chamfer of the undeformed templates.\n",
+            log.display()
+        );
+    }
+    Ok(md)
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {

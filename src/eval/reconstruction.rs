@@ -41,6 +41,9 @@ impl Method {
     }
 }
 
+/// The items' name for No Rtrv's random templates, undeformed (the sensitivity figure's x axis).
+pub const RANDOM_TEMPLATE: &str = "random template";
+
 /// What is evaluated.
 pub struct EvalModels<'a> {
     pub model: &'a DeformNet,
@@ -177,7 +180,8 @@ pub fn evaluate_reconstruction(
         predictions.extend(ours.into_iter().map(|p| (vec![name(Method::Ours), name(Method::Rtrv)], p)));
         if let Some(m) = models.no_retrieval {
             let p = predict(m, dataset(random(), seed)?, options.batch_size, device)?;
-            predictions.extend(p.into_iter().map(|p| (vec![name(Method::NoRtrv)], p)));
+            let random = (RANDOM_TEMPLATE.to_string(), true);
+            predictions.extend(p.into_iter().map(|p| (vec![name(Method::NoRtrv), random.clone()], p)));
         }
         progress.advance(1);
     }
@@ -209,6 +213,14 @@ pub fn evaluate_reconstruction(
         rows.extend(table_rows("table2", &items, &ablation));
     }
     Ok(EvalResults { rows, items })
+}
+
+/// `(x, y)` CD pairs over the images that both methods reconstructed.
+pub fn paired_cd(items: &[ItemResult], x: &str, y: &str) -> Vec<(f64, f64)> {
+    let key = |i: &ItemResult| (i.target.clone(), i.view);
+    let xs: BTreeMap<(String, usize), f64> =
+        items.iter().filter(|i| i.method == x).map(|i| (key(i), i.metrics.cd)).collect();
+    items.iter().filter(|i| i.method == y).filter_map(|i| xs.get(&key(i)).map(|&cx| (cx, i.metrics.cd))).collect()
 }
 
 /// Per-category means of each of `methods` (in that order), then the mean of the category means.
