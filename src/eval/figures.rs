@@ -122,7 +122,7 @@ mod tests {
         let (img, top) = scatter_with_diagonal(&[&[(1.0, 1.0), (2.0, 0.5)]], 200);
         assert!((top - 2.1).abs() < 1e-9);
         // (2, 0.5): x at 2/2.1 of the plot width, y at 0.5/2.1 of its height from the bottom.
-        let (px, py) = (30.0 + 2.0 / 2.1 * 155.0, 170.0 - 0.5 / 2.1 * 155.0);
+        let (px, py): (f64, f64) = (30.0 + 2.0 / 2.1 * 155.0, 170.0 - 0.5 / 2.1 * 155.0);
         assert_eq!(img.get_pixel(px.round() as u32, py.round() as u32), &Rgba([200, 80, 50, 255]));
         // The diagonal's middle is grey (the guide), the background white.
         assert_eq!(img.get_pixel(30 + 155 / 4, 170 - 155 / 4), &GUIDE);
@@ -137,7 +137,7 @@ mod tests {
         assert!((xm - 10.5).abs() < 1e-9 && (ym - 4.2).abs() < 1e-9);
         let colour = Rgba([200, 80, 50, 255]);
         // Halfway along the segment.
-        let (px, py) = (30.0 + 5.0 / 10.5 * 175.0, 90.0 - 2.0 / 4.2 * 75.0);
+        let (px, py): (f64, f64) = (30.0 + 5.0 / 10.5 * 175.0, 90.0 - 2.0 / 4.2 * 75.0);
         let near = (-1i64..=1)
             .flat_map(|d| (-1i64..=1).map(move |e| (d, e)))
             .any(|(d, e)| img.get_pixel((px as i64 + d) as u32, (py as i64 + e) as u32) == &colour);
