@@ -189,3 +189,39 @@ fn damaged_or_foreign_bundles_are_clear_errors() {
     let e = Reconstructor::load(&copy, &Device::flex()).err().unwrap().to_string();
     assert!(e.contains(BUNDLE_CONFIG_FILE) && e.contains("format 99"), "{e}");
 }
+
+/// The same model exported as safetensors loads to the same reconstruction.
+#[test]
+fn a_safetensors_bundle_reconstructs_the_same() {
+    use deformnet::reconstruct::{BUNDLE_SAFETENSORS_FILE, BundleConfig, WeightsFormat};
+    let dir = tempfile::tempdir().unwrap();
+    let image = deformnet::io::load_image_rgba(chair_rendering(dir.path())).unwrap();
+    let copy = dir.path().join("bundle");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(shipped()).unwrap().flatten() {
+        if e.file_type().unwrap().is_file() && e.file_name() != BUNDLE_WEIGHTS_FILE {
+            std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
+        }
+    }
+    std::os::unix::fs::symlink(shipped().join("templates"), copy.join("templates")).unwrap();
+    let device = Device::flex();
+    let mut config = BundleConfig::read(&shipped()).unwrap();
+    let model = config.load_model(&shipped(), &device).unwrap();
+    WeightsFormat::Safetensors.save(&model, &copy).unwrap();
+    config.weights = WeightsFormat::Safetensors;
+    std::fs::write(copy.join(BUNDLE_CONFIG_FILE), serde_json::to_vec(&config).unwrap()).unwrap();
+    assert!(copy.join(BUNDLE_SAFETENSORS_FILE).is_file() && !copy.join(BUNDLE_WEIGHTS_FILE).exists());
+
+    let options = ReconstructOptions::default();
+    let a = Reconstructor::load(shipped(), &device).unwrap().reconstruct(&image, &options).unwrap();
+    let b = Reconstructor::load(&copy, &device).unwrap().reconstruct(&image, &options).unwrap();
+    assert_eq!(a.reconstructions[0].template, b.reconstructions[0].template);
+    let d = max_diff(&a.reconstructions[0].points, &b.reconstructions[0].points);
+    assert!(d < 1e-6, "safetensors vs burnpack: {d}");
+
+    // Weights of another config are refused, naming the file.
+    config.model.bottleneck = 7;
+    std::fs::write(copy.join(BUNDLE_CONFIG_FILE), serde_json::to_vec(&config).unwrap()).unwrap();
+    let e = Reconstructor::load(&copy, &device).err().unwrap().to_string();
+    assert!(e.contains(BUNDLE_SAFETENSORS_FILE), "{e}");
+}

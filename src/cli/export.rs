@@ -5,7 +5,7 @@ use std::path::PathBuf;
 use clap::ValueEnum;
 use deformnet::Result;
 use deformnet::data::cache::ShapeCache;
-use deformnet::reconstruct::{ExportSource, export_bundle};
+use deformnet::reconstruct::{ExportSource, WeightsFormat, export_bundle};
 
 use super::GlobalArgs;
 use super::prepare::DatasetArgs;
@@ -15,6 +15,8 @@ use super::progress::Bar;
 pub enum FormatArg {
     /// burn's own format (burn-store), loads on every backend.
     Burnpack,
+    /// safetensors, readable outside burn (tensors named by module path).
+    Safetensors,
 }
 
 #[derive(Debug, clap::Args)]
@@ -54,6 +56,10 @@ pub fn run(_global: &GlobalArgs, a: ExportArgs) -> Result<()> {
         dataset: &roots,
         prepare: cache.config(),
         per_category: a.per_category,
+        weights: match a.format {
+            FormatArg::Burnpack => WeightsFormat::Burnpack,
+            FormatArg::Safetensors => WeightsFormat::Safetensors,
+        },
     };
     let bar = Bar::new();
     let config = export_bundle(&source, &a.out, &bar)?;

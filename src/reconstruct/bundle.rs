@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! deformnet.json          BundleConfig: format version, network, template preparation, provenance
-//! deformnet.bpk           DeformNet weights (burnpack)
+//! deformnet.bpk           DeformNet weights (burnpack), or deformnet.safetensors
 //! embedding.json/.bpk     the retrieval embedding network
 //! retrieval_index.*       the keys of the template library's shapes
 //! templates/              the template library: ShapeNetCore.v1/ meshes and ShapeNetVox32/ grids
@@ -23,14 +23,53 @@ use crate::{Error, Result};
 
 pub const BUNDLE_CONFIG_FILE: &str = "deformnet.json";
 pub const BUNDLE_WEIGHTS_FILE: &str = "deformnet.bpk";
+/// The weights' name when the bundle was exported as safetensors.
+pub const BUNDLE_SAFETENSORS_FILE: &str = "deformnet.safetensors";
 pub const TEMPLATES_DIR: &str = "templates";
 /// Bumped when the bundle's files change meaning.
 pub const BUNDLE_FORMAT_VERSION: u32 = 1;
+
+/// How the network's weights are stored.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WeightsFormat {
+    /// burn's burnpack (`deformnet.bpk`).
+    #[default]
+    Burnpack,
+    /// safetensors (`deformnet.safetensors`), readable outside burn; tensors named by module path.
+    Safetensors,
+}
+
+impl WeightsFormat {
+    pub fn file_name(self) -> &'static str {
+        match self {
+            WeightsFormat::Burnpack => BUNDLE_WEIGHTS_FILE,
+            WeightsFormat::Safetensors => BUNDLE_SAFETENSORS_FILE,
+        }
+    }
+
+    /// Writes `model`'s weights into `dir` in this format.
+    pub fn save(self, model: &DeformNet, dir: &Path) -> Result<()> {
+        use burn::store::{ModuleSnapshot, SafetensorsStore};
+        let path = dir.join(self.file_name());
+        let err = |e: String| Error::format(&path, format!("cannot write the weights: {e}"));
+        match self {
+            WeightsFormat::Burnpack => model.clone().save_file(&path).map_err(|e| err(e.to_string())),
+            WeightsFormat::Safetensors => {
+                let mut store = SafetensorsStore::from_file(path.clone());
+                model.save_into(&mut store).map_err(|e| err(e.to_string()))
+            }
+        }
+    }
+}
 
 /// The bundle's `deformnet.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BundleConfig {
     pub format_version: u32,
+    /// Format of the weights file (burnpack when absent).
+    #[serde(default)]
+    pub weights: WeightsFormat,
     pub model: DeformNetConfig,
     /// How the templates' points, voxels and lattices are computed (as the training cache did).
     pub prepare: PrepareConfig,
@@ -61,11 +100,26 @@ impl BundleConfig {
     /// A weights file that is missing, truncated or made for another config (burn-store names
     /// the tensor that does not fit).
     pub fn load_model(&self, dir: &Path, device: &burn::tensor::Device) -> Result<DeformNet> {
-        let path = dir.join(BUNDLE_WEIGHTS_FILE);
-        self.model
-            .init(device)?
-            .try_load_file(&path)
-            .map_err(|e| Error::format(&path, format!("cannot load the weights for this config: {e}")))
+        use burn::store::{ModuleSnapshot, SafetensorsStore};
+        let path = dir.join(self.weights.file_name());
+        let err = |e: String| Error::format(&path, format!("cannot load the weights for this config: {e}"));
+        let model = self.model.init(device)?;
+        match self.weights {
+            WeightsFormat::Burnpack => model.try_load_file(&path).map_err(|e| err(e.to_string())),
+            WeightsFormat::Safetensors => {
+                if !path.is_file() {
+                    return Err(err("the file does not exist".into()));
+                }
+                let mut model = model;
+                let mut store = SafetensorsStore::from_file(path.clone());
+                let applied = model.load_from(&mut store).map_err(|e| err(e.to_string()))?;
+                if !applied.missing.is_empty() || !applied.errors.is_empty() {
+                    let missing: Vec<&str> = applied.missing.iter().map(|(p, _)| p.as_str()).collect();
+                    return Err(err(format!("missing tensors {missing:?}, errors {:?}", applied.errors)));
+                }
+                Ok(model)
+            }
+        }
     }
 
     /// The template library's roots inside the bundle.
@@ -87,6 +141,7 @@ pub struct ExportSource<'a> {
     pub prepare: &'a PrepareConfig,
     /// Templates per category kept (the index's shapes, in its order); `None`: all.
     pub per_category: Option<usize>,
+    pub weights: WeightsFormat,
 }
 
 /// Writes a bundle into `out` (created; refused when it already holds one). The library is
@@ -139,10 +194,10 @@ pub fn export_bundle(source: &ExportSource, out: &Path, progress: &dyn Progress)
         let from = source.retrieval.join(name);
         std::fs::copy(&from, out.join(name)).map_err(|e| Error::io(&from, e))?;
     }
-    let weights = out.join(BUNDLE_WEIGHTS_FILE);
-    model.save_file(&weights).map_err(|e| Error::format(&weights, e.to_string()))?;
+    source.weights.save(&model, out)?;
     let config = BundleConfig {
         format_version: BUNDLE_FORMAT_VERSION,
+        weights: source.weights,
         model: train_config.model.clone(),
         prepare: source.prepare.clone(),
         provenance: serde_json::json!({

@@ -17,8 +17,8 @@ mod bundle;
 mod reconstructor;
 
 pub use bundle::{
-    BUNDLE_CONFIG_FILE, BUNDLE_FORMAT_VERSION, BUNDLE_WEIGHTS_FILE, BundleConfig, ExportSource, TEMPLATES_DIR,
-    export_bundle,
+    BUNDLE_CONFIG_FILE, BUNDLE_FORMAT_VERSION, BUNDLE_SAFETENSORS_FILE, BUNDLE_WEIGHTS_FILE, BundleConfig,
+    ExportSource, TEMPLATES_DIR, WeightsFormat, export_bundle,
 };
 pub use reconstructor::{
     CategorySource, ImageReconstruction, ReconstructOptions, Reconstruction, Reconstructor, Timings,
