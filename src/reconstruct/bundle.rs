@@ -13,6 +13,7 @@ use std::path::{Path, PathBuf};
 use burn::module::Module;
 use serde::{Deserialize, Serialize};
 
+use crate::data::batch::ImageConfig;
 use crate::data::cache::PrepareConfig;
 use crate::data::{DatasetRoots, IndexOptions, ShapeIndex};
 use crate::model::{DeformNet, DeformNetConfig};
@@ -63,6 +64,29 @@ impl WeightsFormat {
     }
 }
 
+/// How input images are normalized for the network, `(v / 255 - mean) / std` after compositing
+/// over `background` (the training `ImageConfig`; its size is the model's `image_size`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ImageNormalization {
+    pub background: [u8; 3],
+    pub mean: [f32; 3],
+    pub std: [f32; 3],
+}
+
+impl Default for ImageNormalization {
+    fn default() -> Self {
+        let c = ImageConfig::default();
+        ImageNormalization { background: c.background, mean: c.mean, std: c.std }
+    }
+}
+
+impl ImageNormalization {
+    /// The preprocessing of images of side `size`.
+    pub fn config(&self, size: u32) -> ImageConfig {
+        ImageConfig { size, background: self.background, mean: self.mean, std: self.std }
+    }
+}
+
 /// The bundle's `deformnet.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BundleConfig {
@@ -71,6 +95,9 @@ pub struct BundleConfig {
     #[serde(default)]
     pub weights: WeightsFormat,
     pub model: DeformNetConfig,
+    /// The network's image preprocessing (the training default when absent).
+    #[serde(default)]
+    pub image: ImageNormalization,
     /// How the templates' points, voxels and lattices are computed (as the training cache did).
     pub prepare: PrepareConfig,
     /// Where the model came from: run folder, step, and what it was trained with.
@@ -90,6 +117,7 @@ impl BundleConfig {
             ));
         }
         c.model.validate().map_err(|e| e.in_file(&path))?;
+        c.image.config(c.model.image_size() as u32).validate().map_err(|e| e.in_file(&path))?;
         c.prepare.validate().map_err(|e| e.in_file(&path))?;
         Ok(c)
     }
@@ -198,6 +226,7 @@ pub fn export_bundle(source: &ExportSource, out: &Path, progress: &dyn Progress)
     let config = BundleConfig {
         format_version: BUNDLE_FORMAT_VERSION,
         weights: source.weights,
+        image: ImageNormalization::default(),
         model: train_config.model.clone(),
         prepare: source.prepare.clone(),
         provenance: serde_json::json!({

@@ -10,7 +10,7 @@ use image::RgbaImage;
 use serde::Serialize;
 
 use super::bundle::BundleConfig;
-use crate::data::batch::{ImageConfig, preprocess_rgba};
+use crate::data::batch::preprocess_rgba;
 use crate::data::cache::{CachedShape, prepare_shape};
 use crate::data::{Category, IndexOptions, ShapeIndex, ShapeKey, ShapeRecord, derive_seed};
 use crate::geometry::{FfdLattice, SurfaceNormals, TriMesh, Vec3, sample_surface, vec3s_from_flat};
@@ -202,7 +202,7 @@ impl Reconstructor {
         };
         timings.retrieve_ms = ms(t);
         let size = self.config.model.image_size() as u32;
-        let input = preprocess_rgba(image, &ImageConfig { size, ..ImageConfig::default() });
+        let input = preprocess_rgba(image, &self.config.image.config(size));
         let mut reconstructions = Vec::new();
         for hit in hits.iter().take(options.templates) {
             let t = Instant::now();
