@@ -8,7 +8,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use deformnet::data::cache::{ExistingFiles, PrepareConfig, SampleSet, ShapeCache, prepare_cache};
+use deformnet::data::cache::{ExistingFiles, SampleSet, ShapeCache, prepare_cache};
 use deformnet::data::synth::{SynthConfig, write_synthetic};
 use deformnet::data::{IndexOptions, ShapeIndex};
 use deformnet::eval::{PointMetrics, point_metrics};
@@ -38,6 +38,9 @@ pub struct DemoArgs {
     pub seed: u64,
 }
 
+/// One image's row: target, category found, Ours' and Rtrv's metrics, its summary.
+type Row = (deformnet::data::ShapeKey, deformnet::data::Category, PointMetrics, PointMetrics, serde_json::Value);
+
 pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     let started = Instant::now();
     let device = global.device()?;
@@ -63,9 +66,9 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         })?;
     prepare_cache(&index, &cache, ExistingFiles::Reuse, &bar)?;
     bar.finish();
-    let sparse = PrepareConfig { ..reconstructor.config().prepare.clone() }.sparse_points;
+    let sparse = reconstructor.config().prepare.sparse_points;
 
-    let mut rows = Vec::new();
+    let mut rows: Vec<Row> = Vec::new();
     let mut sheets: Vec<RgbaImage> = Vec::new();
     bar.start("reconstruct", index.len() as u64);
     for record in index.records() {
@@ -134,16 +137,14 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         image::imageops::overlay(&mut contact, s, 0, i64::from(h) * i as i64);
     }
     write_png(&a.out.join("contact_sheet.png"), &contact)?;
-    let mean_of = |f: fn(&PointMetrics) -> f64, pick: usize| {
-        rows.iter().map(|r| f(if pick == 0 { &r.3 } else { &r.2 })).sum::<f64>() / n
-    };
+    let fscore_1 = |pick: fn(&Row) -> &PointMetrics| rows.iter().map(|r| pick(r).fscore_1).sum::<f64>() / n;
     let json = serde_json::json!({
         "model": a.model.display().to_string(),
         "seed": a.seed,
         "images": rows.iter().map(|r| r.4.clone()).collect::<Vec<_>>(),
         "mean": {
-            "rtrv": { "cd": mean[0], "emd": mean[2], "fscore_1": mean_of(|m| m.fscore_1, 0) },
-            "ours": { "cd": mean[1], "emd": mean[3], "fscore_1": mean_of(|m| m.fscore_1, 1) },
+            "rtrv": { "cd": mean[0], "emd": mean[2], "fscore_1": fscore_1(|r| &r.3) },
+            "ours": { "cd": mean[1], "emd": mean[3], "fscore_1": fscore_1(|r| &r.2) },
             "ours_over_rtrv_cd": mean[1] / mean[0],
         },
         "seconds": started.elapsed().as_secs_f64(),
