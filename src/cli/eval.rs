@@ -164,6 +164,7 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         );
     }
     md += &figures(&a, &results.items)?;
+    md += &grid(&a, &results.grid)?;
     write(&a.out.join("report.md"), &md)?;
     println!("{md}");
     println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
@@ -207,6 +208,33 @@ fn figures(a: &EvalArgs, items: &[deformnet::eval::reconstruction::ItemResult]) 
         );
     }
     Ok(md)
+}
+
+/// The visual grid PNG and its Markdown.
+fn grid(a: &EvalArgs, items: &[deformnet::eval::reconstruction::GridItem]) -> Result<String> {
+    use deformnet::eval::figures::{GridRow, visual_grid};
+    if items.is_empty() {
+        return Ok(String::new());
+    }
+    let images: Vec<image::RgbaImage> = items
+        .iter()
+        .map(|g| {
+            let rgba = deformnet::io::load_image_rgba(&g.image)?;
+            Ok(image::DynamicImage::ImageRgb8(deformnet::io::composite(&rgba, [255; 3])).to_rgba8())
+        })
+        .collect::<Result<_>>()?;
+    let rows: Vec<GridRow> = items
+        .iter()
+        .zip(&images)
+        .map(|(g, img)| GridRow { input: img, view: g.view, clouds: [&g.template, &g.output, &g.truth] })
+        .collect();
+    super::reconstruct::write_png(&a.out.join("visual_grid.png"), &visual_grid(&rows, 192)?)?;
+    let names: Vec<String> = items.iter().map(|g| format!("{} {}", g.category.name(), g.target)).collect();
+    Ok(format!(
+        "\n![visual grid](visual_grid.png)\n\nVisual grid, one row per image ({}): the input, the retrieved template \
+         (blue), Ours (orange), the ground truth (green), 1024 points each, seen from the input's camera.\n",
+        names.join("; ")
+    ))
 }
 
 fn write(path: &Path, text: &str) -> Result<()> {

@@ -112,6 +112,35 @@ pub fn line_chart(series: &[&[(f64, f64)]], size: (u32, u32)) -> (RgbaImage, (f6
     (f.image, (xmax, ymax))
 }
 
+/// One row of the visual grid: the input image and three clouds seen from the input's camera.
+pub struct GridRow<'a> {
+    pub input: &'a RgbaImage,
+    pub view: crate::render::ViewParams,
+    /// Template, output, ground truth.
+    pub clouds: [&'a [crate::geometry::Vec3]; 3],
+}
+
+/// The visual grid: per row, the input image, the retrieved template, the output and the ground
+/// truth, each `cell` pixels square, the clouds rendered from the input's view.
+///
+/// # Errors
+/// A view the camera cannot be built from.
+pub fn visual_grid(rows: &[GridRow], cell: u32) -> crate::Result<RgbaImage> {
+    let mut sheet = RgbaImage::from_pixel(4 * cell, cell * rows.len().max(1) as u32, WHITE);
+    for (r, row) in rows.iter().enumerate() {
+        let y = i64::from(cell) * r as i64;
+        let input = image::imageops::resize(row.input, cell, cell, image::imageops::FilterType::Triangle);
+        image::imageops::overlay(&mut sheet, &input, 0, y);
+        let camera = crate::render::Camera::from_view(&row.view, cell, cell)?;
+        let colours = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
+        for (k, (cloud, colour)) in row.clouds.iter().zip(colours).enumerate() {
+            let img = crate::render::render_points(cloud, &camera, colour, 1.5);
+            image::imageops::overlay(&mut sheet, &img, i64::from(cell) * (k as i64 + 1), y);
+        }
+    }
+    Ok(sheet)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -129,6 +158,31 @@ mod tests {
         assert_eq!(img.get_pixel(190, 20), &WHITE);
         let painted = img.pixels().filter(|p| **p != WHITE).count();
         assert!(painted > 400, "axes, ticks, guide and dots: {painted} pixels");
+    }
+
+    #[test]
+    fn the_grid_has_one_row_per_item_with_every_panel_drawn() {
+        let input = RgbaImage::from_pixel(137, 137, Rgba([10, 20, 30, 255]));
+        let cloud: Vec<crate::geometry::Vec3> =
+            (0..200).map(|i| [(i % 10) as f32 * 0.04 - 0.2, (i / 10) as f32 * 0.02 - 0.2, 0.0]).collect();
+        let view = crate::render::ViewParams {
+            azimuth_deg: 30.0,
+            elevation_deg: 20.0,
+            inplane_deg: 0.0,
+            distance: 1.6,
+            fov_deg: crate::render::R2N2_FOV_DEG,
+        };
+        let row = GridRow { input: &input, view, clouds: [&cloud, &cloud, &cloud] };
+        let grid = visual_grid(&[row], 100).unwrap();
+        assert_eq!(grid.dimensions(), (400, 100));
+        assert_eq!(grid.get_pixel(50, 50), &Rgba([10, 20, 30, 255]));
+        for k in 1..4 {
+            let painted = (0..100)
+                .flat_map(|y| (0..100).map(move |x| (x, y)))
+                .filter(|&(x, y)| grid.get_pixel(100 * k + x, y).0[..3] != [255u8, 255, 255])
+                .count();
+            assert!(painted > 50, "panel {k}: {painted} pixels drawn");
+        }
     }
 
     #[test]

@@ -60,11 +60,13 @@ pub struct EvalOptions {
     pub rounds: usize,
     pub batch_size: usize,
     pub seed: u64,
+    /// Images per category kept for the visual grid.
+    pub grid_per_category: usize,
 }
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        EvalOptions { rounds: 5, batch_size: 16, seed: 0 }
+        EvalOptions { rounds: 5, batch_size: 16, seed: 0, grid_per_category: 2 }
     }
 }
 
@@ -99,6 +101,48 @@ pub struct ResultRow {
 pub struct EvalResults {
     pub rows: Vec<ResultRow>,
     pub items: Vec<ItemResult>,
+    /// The first images of each category (first view round), for the visual grid.
+    #[serde(skip)]
+    pub grid: Vec<GridItem>,
+}
+
+/// One image of the visual grid: the input as a file, its camera, and the three clouds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridItem {
+    pub category: Category,
+    pub target: String,
+    pub image: std::path::PathBuf,
+    pub view: crate::render::ViewParams,
+    pub template: Vec<crate::geometry::Vec3>,
+    pub output: Vec<crate::geometry::Vec3>,
+    pub truth: Vec<crate::geometry::Vec3>,
+}
+
+fn grid_items(data: &ShapeViewDataset, predictions: &[Prediction], per_category: usize) -> Result<Vec<GridItem>> {
+    let mut counts = [0usize; 5];
+    let mut out = Vec::new();
+    for p in predictions {
+        let c = p.category.index();
+        if counts[c] >= per_category {
+            continue;
+        }
+        let Some(index) = data.keys().position(|k| k.category == p.category && k.id == p.target) else { continue };
+        let (Some(image), Some(view)) = (data.view_path(index, p.view), data.view_params(index, p.view)) else {
+            continue;
+        };
+        counts[c] += 1;
+        out.push(GridItem {
+            category: p.category,
+            target: p.target.clone(),
+            image,
+            view,
+            template: vec3s_from_flat(&p.undeformed),
+            output: vec3s_from_flat(&p.deformed),
+            truth: vec3s_from_flat(&p.truth),
+        });
+    }
+    out.sort_by_key(|g| g.category);
+    Ok(out)
 }
 
 /// Builds the test dataset with a template sampler and a seed (the seed draws the views).
@@ -121,9 +165,9 @@ impl Prediction {
     }
 }
 
-fn predict(model: &DeformNet, data: ShapeViewDataset, batch: usize, device: &Device) -> Result<Vec<Prediction>> {
+fn predict(model: &DeformNet, data: &Arc<ShapeViewDataset>, batch: usize, device: &Device) -> Result<Vec<Prediction>> {
     let config = LoaderConfig { batch_size: batch, shuffle: false, seed: 0, drop_last: false, prefetch: 1 };
-    let loader = ShapeViewLoader::new(Arc::new(data), config)?;
+    let loader = ShapeViewLoader::new(Arc::clone(data), config)?;
     let mut out = Vec::new();
     for b in loader.epoch(0, device) {
         let b = b?;
@@ -161,6 +205,7 @@ pub fn evaluate_reconstruction(
     progress: &dyn Progress,
 ) -> Result<EvalResults> {
     let mut predictions: Vec<(Vec<(String, bool)>, Prediction)> = Vec::new();
+    let mut grid = Vec::new();
     // (method name, whether it shows the undeformed template) per prediction.
     let name = |m: Method| (m.name().to_string(), m == Method::Rtrv);
     progress.start("predict", options.rounds as u64);
@@ -173,13 +218,17 @@ pub fn evaluate_reconstruction(
         for (variant, m) in &models.variants {
             let sampler =
                 RetrievalSampler::for_images(models.index, models.embedder, &dataset(random(), seed)?, 0, seed)?;
-            let p = predict(m, dataset(Box::new(sampler), seed)?, options.batch_size, device)?;
+            let p = predict(m, &Arc::new(dataset(Box::new(sampler), seed)?), options.batch_size, device)?;
             predictions.extend(p.into_iter().map(|p| (vec![(variant.clone(), false)], p)));
         }
-        let ours = predict(models.model, retrieved, options.batch_size, device)?;
+        let retrieved = Arc::new(retrieved);
+        let ours = predict(models.model, &retrieved, options.batch_size, device)?;
+        if r == 0 {
+            grid = grid_items(&retrieved, &ours, options.grid_per_category)?;
+        }
         predictions.extend(ours.into_iter().map(|p| (vec![name(Method::Ours), name(Method::Rtrv)], p)));
         if let Some(m) = models.no_retrieval {
-            let p = predict(m, dataset(random(), seed)?, options.batch_size, device)?;
+            let p = predict(m, &Arc::new(dataset(random(), seed)?), options.batch_size, device)?;
             let random = (RANDOM_TEMPLATE.to_string(), true);
             predictions.extend(p.into_iter().map(|p| (vec![name(Method::NoRtrv), random.clone()], p)));
         }
@@ -212,7 +261,7 @@ pub fn evaluate_reconstruction(
     if ablation.len() > 1 {
         rows.extend(table_rows("table2", &items, &ablation));
     }
-    Ok(EvalResults { rows, items })
+    Ok(EvalResults { rows, items, grid })
 }
 
 /// `(x, y)` CD pairs over the images that both methods reconstructed.

@@ -162,6 +162,16 @@ impl ShapeViewDataset {
         Ok(load_view_image(&path, config)?.0)
     }
 
+    /// The image file of view `view` of target `index`.
+    pub fn view_path(&self, index: usize, view: usize) -> Option<std::path::PathBuf> {
+        self.targets.get(index)?.renderings.image_path(view)
+    }
+
+    /// The camera of view `view` of target `index` (from its `rendering_metadata.txt`).
+    pub fn view_params(&self, index: usize, view: usize) -> Option<crate::render::ViewParams> {
+        self.targets.get(index)?.renderings.views().get(view).copied()
+    }
+
     /// Loads item `index` for `epoch`: the drawn view (the next readable one if its image
     /// cannot be decoded), the sampler's template and the cached arrays.
     pub fn get(&self, index: usize, epoch: u64) -> Result<ShapeViewItem> {
