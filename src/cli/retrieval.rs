@@ -83,9 +83,7 @@ fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
         "small" => Ok(EmbeddingNetConfig::small()),
         "paper" => Ok(EmbeddingNetConfig::paper()),
         file => {
-            let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
-            let c: EmbeddingNetConfig = serde_json::from_str(&text)
-                .map_err(|e| Error::format(file, format!("not an embedding network config: {e}")))?;
+            let c: EmbeddingNetConfig = deformnet::io::read_json(file, "an embedding network config")?;
             c.validate().map_err(|e| e.in_file(file))?;
             Ok(c)
         }

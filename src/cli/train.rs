@@ -12,8 +12,7 @@ use deformnet::data::{ShapeRecord, Subset, summarize_skipped};
 use deformnet::model::DeformNetConfig;
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
-use deformnet::train::deformnet::{DeformTrainConfig, TemplateChoice, TrainData, train_deformnet};
-use deformnet::train::run_dir::CONFIG_FILE;
+use deformnet::train::deformnet::{DeformTrainConfig, TemplateChoice, TrainData, read_run_config, train_deformnet};
 use deformnet::train::{Session, Start};
 use deformnet::{Error, Result};
 
@@ -90,9 +89,7 @@ fn net_config(spec: &str) -> Result<DeformNetConfig> {
         "small" => Ok(DeformNetConfig::small()),
         "paper" => Ok(DeformNetConfig::paper()),
         file => {
-            let text = std::fs::read_to_string(file).map_err(|e| Error::io(file, e))?;
-            let c: DeformNetConfig = serde_json::from_str(&text)
-                .map_err(|e| Error::format(file, format!("not a DeformNet network config: {e}")))?;
+            let c: DeformNetConfig = deformnet::io::read_json(file, "a DeformNet network config")?;
             c.validate().map_err(|e| e.in_file(file))?;
             Ok(c)
         }
@@ -202,11 +199,7 @@ pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
     };
     let config = match start {
         Start::Fresh => fresh_config(&a)?,
-        Start::Resume => {
-            let path = run.join(CONFIG_FILE);
-            let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-            serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not a DeformNet run: {e}")))?
-        }
+        Start::Resume => read_run_config(&run)?,
     };
     let device = global.device()?;
     let bar = Arc::new(Bar::new());

@@ -107,9 +107,7 @@ pub struct BundleConfig {
 impl BundleConfig {
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(BUNDLE_CONFIG_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let c: BundleConfig =
-            serde_json::from_str(&text).map_err(|e| Error::format(&path, format!("not a DeformNet bundle: {e}")))?;
+        let c: BundleConfig = crate::io::read_json(&path, "a DeformNet bundle")?;
         if c.format_version != BUNDLE_FORMAT_VERSION {
             return Err(Error::format(
                 &path,

@@ -36,9 +36,7 @@ impl Embedder {
     pub fn load(run: impl AsRef<Path>, device: &Device) -> Result<Self> {
         let run = run.as_ref();
         let config_path = run.join(EMBEDDING_CONFIG_FILE);
-        let text = std::fs::read_to_string(&config_path).map_err(|e| Error::io(&config_path, e))?;
-        let config: EmbeddingNetConfig = serde_json::from_str(&text)
-            .map_err(|e| Error::format(&config_path, format!("not an embedding network config: {e}")))?;
+        let config: EmbeddingNetConfig = crate::io::read_json(&config_path, "an embedding network config")?;
         config.validate().map_err(|e| e.in_file(&config_path))?;
         let weights = weights_path(run);
         let net = config

@@ -206,9 +206,7 @@ impl RetrievalIndex {
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         let dir = dir.as_ref();
         let meta_path = Self::meta_path(dir);
-        let text = std::fs::read_to_string(&meta_path).map_err(|e| Error::io(&meta_path, e))?;
-        let meta: Meta = serde_json::from_str(&text)
-            .map_err(|e| Error::format(&meta_path, format!("not a retrieval index description: {e}")))?;
+        let meta: Meta = crate::io::read_json(&meta_path, "a retrieval index description")?;
         if meta.format != FORMAT || meta.version != VERSION || meta.dim != meta.config.dim {
             return Err(Error::format(
                 &meta_path,

@@ -165,9 +165,7 @@ impl CheckpointStore {
     ) -> Result<Restored<M>> {
         let path = self.path_of(step);
         let state_path = path.join(STATE_FILE);
-        let text = std::fs::read(&state_path).map_err(|e| Error::io(&state_path, e))?;
-        let state: LoopState = serde_json::from_slice(&text)
-            .map_err(|e| Error::format(&state_path, format!("not a checkpoint state: {e}")))?;
+        let state = self.read_state(step)?;
         if state.step != step {
             return Err(Error::format(
                 &state_path,
@@ -203,11 +201,13 @@ impl CheckpointStore {
     pub fn best_step(&self) -> Result<Option<u64>> {
         let steps = self.steps()?;
         let Some(&newest) = steps.last() else { return Ok(None) };
-        let state_path = self.path_of(newest).join(STATE_FILE);
-        let text = std::fs::read(&state_path).map_err(|e| Error::io(&state_path, e))?;
-        let state: LoopState = serde_json::from_slice(&text)
-            .map_err(|e| Error::format(&state_path, format!("not a checkpoint state: {e}")))?;
+        let state = self.read_state(newest)?;
         Ok(state.best.map(|b| b.step).filter(|s| steps.contains(s)))
+    }
+
+    /// The `state.json` of the checkpoint at `step`.
+    fn read_state(&self, step: u64) -> Result<LoopState> {
+        crate::io::read_json(self.path_of(step).join(STATE_FILE), "a checkpoint state")
     }
 
     /// The newest checkpoint that loads. A damaged one (truncated file, foreign architecture) is

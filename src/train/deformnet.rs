@@ -377,16 +377,20 @@ impl Window {
     }
 }
 
+/// The [`DeformTrainConfig`] a run was started with (its `config.json`), validated.
+pub fn read_run_config(run: &Path) -> Result<DeformTrainConfig> {
+    let path = run.join(super::run_dir::CONFIG_FILE);
+    let config: DeformTrainConfig = crate::io::read_json(&path, "a DeformNet training config")?;
+    config.validate().map_err(|e| e.in_file(&path))?;
+    Ok(config)
+}
+
 /// The model of a run's checkpoint (`step`, or the best one, else the newest) with the run's config.
 ///
 /// # Errors
 /// A missing or foreign `config.json`, no checkpoint, or weights that do not fit the config.
 pub fn load_trained(run: &Path, step: Option<u64>, device: &Device) -> Result<(DeformNet, DeformTrainConfig, u64)> {
-    let path = run.join(super::run_dir::CONFIG_FILE);
-    let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-    let config: DeformTrainConfig = serde_json::from_str(&text)
-        .map_err(|e| Error::format(&path, format!("not a DeformNet training config: {e}")))?;
-    config.validate().map_err(|e| e.in_file(&path))?;
+    let config = read_run_config(run)?;
     let store = CheckpointStore::new(run, config.keep_last)?;
     let steps = store.steps()?;
     let chosen = match step {

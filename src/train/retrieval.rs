@@ -252,8 +252,7 @@ fn checkpoint(net: &EmbeddingNet, optim: &burn::optim::ModuleOptimizer, state: &
 }
 
 pub fn read_state(path: &Path) -> Result<TrainState> {
-    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    serde_json::from_str(&text).map_err(|e| Error::format(path, format!("not a retrieval training state: {e}")))
+    crate::io::read_json(path, "a retrieval training state")
 }
 
 #[cfg(test)]

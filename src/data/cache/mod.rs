@@ -113,9 +113,7 @@ impl ShapeCache {
     pub fn open(dir: impl AsRef<Path>) -> Result<Self> {
         let dir = dir.as_ref();
         let path = dir.join(CONFIG_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
-        let manifest: CacheManifest = serde_json::from_str(&text)
-            .map_err(|e| Error::format(&path, format!("not a deformnet cache manifest: {e}")))?;
+        let manifest: CacheManifest = crate::io::read_json(&path, "a deformnet cache manifest")?;
         if manifest.format_version != CACHE_FORMAT_VERSION {
             return Err(Error::format(
                 &path,
