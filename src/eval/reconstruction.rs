@@ -213,15 +213,13 @@ pub fn evaluate_reconstruction(
         let seed = options.seed + r as u64;
         let random = || Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
         let probe = dataset(random(), seed)?;
+        // One retrieval per round: every model of the round deforms the same templates.
         let sampler = RetrievalSampler::for_images(models.index, models.embedder, &probe, 0, seed)?;
-        let retrieved = probe.with_sampler(Box::new(sampler));
         for (variant, m) in &models.variants {
-            let sampler =
-                RetrievalSampler::for_images(models.index, models.embedder, &dataset(random(), seed)?, 0, seed)?;
-            let p = predict(m, &Arc::new(dataset(Box::new(sampler), seed)?), options.batch_size, device)?;
+            let p = predict(m, &Arc::new(dataset(Box::new(sampler.clone()), seed)?), options.batch_size, device)?;
             predictions.extend(p.into_iter().map(|p| (vec![(variant.clone(), false)], p)));
         }
-        let retrieved = Arc::new(retrieved);
+        let retrieved = Arc::new(probe.with_sampler(Box::new(sampler)));
         let ours = predict(models.model, &retrieved, options.batch_size, device)?;
         if r == 0 {
             grid = grid_items(&retrieved, &ours, options.grid_per_category)?;
