@@ -33,6 +33,20 @@ fn deformnet(args: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
+/// The shipped bundle's files but `leave_out` copied into `dir/bundle`; the template library is
+/// linked (it is found relative to the bundle), not copied (20 MB).
+fn copy_bundle(dir: &Path, leave_out: &[&str]) -> PathBuf {
+    let copy = dir.join("bundle");
+    std::fs::create_dir_all(&copy).unwrap();
+    for e in std::fs::read_dir(shipped()).unwrap().flatten() {
+        if e.file_type().unwrap().is_file() && !leave_out.iter().any(|n| e.file_name() == *n) {
+            std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
+        }
+    }
+    std::os::unix::fs::symlink(shipped().join("templates"), copy.join("templates")).unwrap();
+    copy
+}
+
 fn max_diff(a: &[[f32; 3]], b: &[[f32; 3]]) -> f32 {
     assert_eq!(a.len(), b.len());
     a.iter().zip(b).flat_map(|(p, q)| (0..3).map(move |i| (p[i] - q[i]).abs())).fold(0.0, f32::max)
@@ -160,15 +174,7 @@ fn users_image_formats_work_or_fail_clearly() {
 #[test]
 fn damaged_or_foreign_bundles_are_clear_errors() {
     let dir = tempfile::tempdir().unwrap();
-    let copy = dir.path().join("bundle");
-    std::fs::create_dir_all(&copy).unwrap();
-    for e in std::fs::read_dir(shipped()).unwrap().flatten() {
-        if e.file_type().unwrap().is_file() {
-            std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
-        }
-    }
-    // The library is found relative to the bundle: link it instead of copying 20 MB.
-    std::os::unix::fs::symlink(shipped().join("templates"), copy.join("templates")).unwrap();
+    let copy = copy_bundle(dir.path(), &[]);
     assert!(Reconstructor::load(&copy, &Device::flex()).is_ok());
 
     let weights = copy.join(BUNDLE_WEIGHTS_FILE);
@@ -196,14 +202,7 @@ fn a_safetensors_bundle_reconstructs_the_same() {
     use deformnet::reconstruct::{BUNDLE_SAFETENSORS_FILE, BundleConfig, WeightsFormat};
     let dir = tempfile::tempdir().unwrap();
     let image = deformnet::io::load_image_rgba(chair_rendering(dir.path())).unwrap();
-    let copy = dir.path().join("bundle");
-    std::fs::create_dir_all(&copy).unwrap();
-    for e in std::fs::read_dir(shipped()).unwrap().flatten() {
-        if e.file_type().unwrap().is_file() && e.file_name() != BUNDLE_WEIGHTS_FILE {
-            std::fs::copy(e.path(), copy.join(e.file_name())).unwrap();
-        }
-    }
-    std::os::unix::fs::symlink(shipped().join("templates"), copy.join("templates")).unwrap();
+    let copy = copy_bundle(dir.path(), &[BUNDLE_WEIGHTS_FILE]);
     let device = Device::flex();
     let mut config = BundleConfig::read(&shipped()).unwrap();
     let model = config.load_model(&shipped(), &device).unwrap();
