@@ -85,14 +85,12 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         let ours = point_metrics(&r.points, &truth, &device)?;
         let rtrv = point_metrics(&r.template_points, &truth, &device)?;
         let dir = a.out.join("images").join(format!("{}-{}", record.key.category.name(), record.key.id));
-        let mut json = write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view])?;
+        let (mut json, previews) = write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view])?;
         json["target"] = record.key.id.clone().into();
         json["ours"] = serde_json::to_value(ours).unwrap_or_default();
         json["rtrv"] = serde_json::to_value(rtrv).unwrap_or_default();
         json["reconstruct_ms"] = ms.into();
-        let preview =
-            image::open(dir.join("preview.png")).map_err(|e| Error::format(dir.join("preview.png"), e.to_string()))?;
-        sheets.push(preview.to_rgba8());
+        sheets.extend(previews.into_iter().take(1));
         rows.push((record.key.clone(), result.category, ours, rtrv, json));
         bar.advance(1);
     }

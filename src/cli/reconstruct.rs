@@ -78,9 +78,7 @@ pub fn load_input(path: &Path, mask: Option<&Path>) -> Result<(RgbaImage, Option
         return Ok((image, None));
     }
     let mask = match mask {
-        Some(m) => {
-            Some(image::open(m).map_err(|e| Error::format(m, format!("not a readable mask image: {e}")))?.to_luma8())
-        }
+        Some(m) => Some(image::DynamicImage::ImageRgba8(io::load_image_rgba(m)?).to_luma8()),
         None => None,
     };
     let (framed, source) = frame_object(&image, mask.as_ref()).map_err(|e| e.in_file(path))?;
@@ -117,23 +115,26 @@ pub fn write_png(path: &Path, image: &RgbaImage) -> Result<()> {
 }
 
 /// Writes each reconstruction of `result` under `dir` (`points.ply`, `mesh.obj`, `preview.png`,
-/// with a `-K` suffix past the first) and returns the JSON summary.
+/// with a `-K` suffix past the first) and returns the JSON summary and the preview images.
 pub fn write_result(
     dir: &Path,
     input: &RgbaImage,
     result: &ImageReconstruction,
     reconstructor: &Reconstructor,
     view: &ViewParams,
-) -> Result<serde_json::Value> {
+) -> Result<(serde_json::Value, Vec<RgbaImage>)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut outputs = Vec::new();
+    let mut previews = Vec::new();
     for (k, r) in result.reconstructions.iter().enumerate() {
         let suffix = if k == 0 { String::new() } else { format!("-{k}") };
         let cloud = deformnet::geometry::PointCloud::new(r.points.clone())?;
         io::write_points(dir.join(format!("points{suffix}.ply")), &cloud)?;
         io::write_obj(dir.join(format!("mesh{suffix}.obj")), &r.mesh)?;
         let template_mesh = reconstructor.template_mesh(&r.template)?;
-        write_png(&dir.join(format!("preview{suffix}.png")), &preview(input, &template_mesh, &r.mesh, view)?)?;
+        let sheet = preview(input, &template_mesh, &r.mesh, view)?;
+        write_png(&dir.join(format!("preview{suffix}.png")), &sheet)?;
+        previews.push(sheet);
         outputs.push(serde_json::json!({
             "template": { "category": r.template.category.name(), "id": r.template.id, "distance": r.distance },
             "points": r.points.len(),
@@ -142,13 +143,14 @@ pub fn write_result(
     }
     let hits: Vec<serde_json::Value> =
         result.hits.iter().map(|h| serde_json::json!({ "id": h.key.id, "distance": h.distance })).collect();
-    Ok(serde_json::json!({
+    let summary = serde_json::json!({
         "category": result.category.name(),
         "category_source": result.category_source,
         "retrieved": hits,
         "reconstructions": outputs,
         "timings_ms": result.timings,
-    }))
+    });
+    Ok((summary, previews))
 }
 
 pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
@@ -168,7 +170,7 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
         let t = Instant::now();
         let outcome = load_input(path, a.mask.as_deref()).and_then(|(input, mask)| {
             let result = reconstructor.reconstruct(&input, &options)?;
-            let mut json = write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view())?;
+            let (mut json, _) = write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view())?;
             json["image"] = path.display().to_string().into();
             json["mask"] = serde_json::to_value(mask).unwrap_or_default();
             json["total_ms"] = (t.elapsed().as_secs_f64() * 1e3).into();
