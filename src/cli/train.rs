@@ -12,8 +12,10 @@ use deformnet::data::{ShapeRecord, Subset, summarize_skipped};
 use deformnet::model::DeformNetConfig;
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
-use deformnet::train::deformnet::{DeformTrainConfig, TemplateChoice, TrainData, read_run_config, train_deformnet};
-use deformnet::train::{Session, Start};
+use deformnet::train::deformnet::{
+    DeformTrainConfig, PointLoss, TemplateChoice, TrainData, read_run_config, train_deformnet,
+};
+use deformnet::train::{CorrespondenceStore, Session, Start};
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
@@ -53,6 +55,19 @@ pub struct TrainArgs {
     /// instead (validation always uses retrieved templates).
     #[arg(long, default_value_t = 0.0)]
     pub random_templates: f64,
+    /// Data-parallel training over these wgpu adapters (indices as `deformnet info` lists them;
+    /// with --backend wgpu), the batch split evenly; the first holds the model between steps.
+    /// On a CPU backend every index is the same device (correct, not faster).
+    #[arg(long, value_delimiter = ',')]
+    pub devices: Vec<usize>,
+    /// Group normalization with this many groups instead of batch normalization in the image
+    /// trunk (new runs; for small per-device batches with --devices).
+    #[arg(long)]
+    pub group_norm: Option<usize>,
+    /// The point-set loss: Chamfer, or the paper's EMD on exact template-target matchings
+    /// (solved once per pair, kept in CACHE/correspondences/).
+    #[arg(long, value_enum, default_value_t = PointLossArg::Chamfer)]
+    pub loss: PointLossArg,
     /// Without the U-Net's skip connections (the ablation).
     #[arg(long)]
     pub no_skips: bool,
@@ -96,10 +111,19 @@ fn net_config(spec: &str) -> Result<DeformNetConfig> {
     }
 }
 
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PointLossArg {
+    Chamfer,
+    Emd,
+}
+
 fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
     let mut model = net_config(&a.config)?;
     if a.no_skips {
         model.skips = false;
+    }
+    if a.group_norm.is_some() {
+        model.image.group_norm = a.group_norm;
     }
     let templates = match &a.retrieval {
         Some(r) if !a.no_retrieval => {
@@ -111,6 +135,10 @@ fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
     if a.no_regularization {
         c.regularizer = c.regularizer.with_l1_weight(0.0).with_smoothness_weight(0.0);
     }
+    c.loss = match a.loss {
+        PointLossArg::Chamfer => PointLoss::Chamfer,
+        PointLossArg::Emd => PointLoss::EmdCorrespondence,
+    };
     c.batch_size = a.batch;
     c.learning_rate = a.lr;
     c.final_learning_rate = a.final_lr;
@@ -182,7 +210,8 @@ fn datasets(
         }
     };
     let validation = (!validation.is_empty()).then(|| Arc::new(validation));
-    Ok(TrainData { train: Arc::new(train_set), validation })
+    let correspondences = (config.loss == PointLoss::EmdCorrespondence).then(|| CorrespondenceStore::in_cache(&cache));
+    Ok(TrainData { train: Arc::new(train_set), validation, correspondences })
 }
 
 fn report_skipped(what: &str, skipped: &[deformnet::data::Skipped]) {
@@ -202,8 +231,21 @@ pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
         Start::Resume => read_run_config(&run)?,
     };
     let device = global.device()?;
+    let devices = match a.devices.as_slice() {
+        [] => vec![device.clone()],
+        indices => indices
+            .iter()
+            .map(|&i| deformnet::backend::device(global.backend.into(), Some(i)))
+            .collect::<Result<Vec<_>>>()?,
+    };
+    if devices.len() > 1 && config.model.image.group_norm.is_none() {
+        eprintln!(
+            "note: the image trunk uses batch normalization, so each device normalizes its piece of the batch \
+             on its own statistics (train with --group-norm G for results independent of the split)"
+        );
+    }
     let bar = Arc::new(Bar::new());
-    let data = datasets(&a, &config, &device, &bar)?;
+    let data = datasets(&a, &config, &devices[0], &bar)?;
     println!(
         "training on {} shapes, validating on {} (templates: {:?}); run {}",
         data.train.len(),
@@ -213,7 +255,7 @@ pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
     );
     let session = Session { start, max_steps: None, max_seconds: a.max_minutes.map(|m| m * 60.0) };
     let t = Instant::now();
-    let report = train_deformnet(&data, &config, a.steps, &run, session, &device, bar.as_ref())?;
+    let report = train_deformnet(&data, &config, a.steps, &run, session, &devices, bar.as_ref())?;
     println!("step {} after {:.1} s ({} skipped steps)", report.step, t.elapsed().as_secs_f64(), report.skipped_steps);
     if let Some(v) = &report.last_validation {
         println!(

@@ -13,17 +13,20 @@ use std::time::Instant;
 
 use burn::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::lr_scheduler::step::StepLrSchedulerConfig;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, MultiGradientsParams};
 use burn::prelude::*;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use super::correspondences::CorrespondenceStore;
 use super::validate::{Validation, validate};
 use super::{BestMetric, CheckpointStore, LoopState, MetricsLog, RngState, Session, Start, record_config};
 use crate::data::batch::{LoaderConfig, ShapeViewBatch, ShapeViewDataset, ShapeViewLoader};
 use crate::model::{DeformNet, DeformNetConfig};
+use crate::ops::BatchReduction;
 use crate::ops::chamfer::{ChamferOptions, chamfer_distance};
+use crate::ops::emd::emd_loss;
 use crate::ops::ffd::ffd_displace_grid;
 use crate::ops::host::read_scalar;
 use crate::ops::regularize::{DeformRegularization, DeformRegularizerConfig};
@@ -57,12 +60,33 @@ pub enum TemplateChoice {
     RandomSameCategory,
 }
 
+/// The point-set term of the training loss (the paper's Table 3 compares the two).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub enum PointLoss {
+    /// Chamfer distance between the deformed template and the target (closed-form gradient).
+    #[default]
+    Chamfer,
+    /// The paper's EMD loss: the distance of each deformed template point to the target point
+    /// the exact EMD matched it with before deformation (a [`CorrespondenceStore`], solved
+    /// once per pair).
+    EmdCorrespondence,
+}
+
+impl PointLoss {
+    fn is_chamfer(&self) -> bool {
+        *self == PointLoss::Chamfer
+    }
+}
+
 /// Everything a DeformNet run depends on besides its data and step count.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeformTrainConfig {
     pub model: DeformNetConfig,
     pub regularizer: DeformRegularizerConfig,
     pub templates: TemplateChoice,
+    /// Not written when Chamfer, so that runs recorded before the choice existed still resume.
+    #[serde(default, skip_serializing_if = "PointLoss::is_chamfer")]
+    pub loss: PointLoss,
     pub batch_size: usize,
     /// Adam's rate until `decay_step`, then `final_learning_rate` (the paper: 5e-4, 5e-5 after 20k).
     pub learning_rate: f64,
@@ -94,6 +118,7 @@ impl DeformTrainConfig {
             model,
             regularizer,
             templates,
+            loss: PointLoss::Chamfer,
             batch_size: 16,
             learning_rate: 5e-4,
             final_learning_rate: 5e-5,
@@ -145,6 +170,8 @@ impl DeformTrainConfig {
 pub struct TrainData {
     pub train: Arc<ShapeViewDataset>,
     pub validation: Option<Arc<ShapeViewDataset>>,
+    /// Where [`PointLoss::EmdCorrespondence`] keeps its matchings (required by that loss).
+    pub correspondences: Option<CorrespondenceStore>,
 }
 
 /// What one call of [`train_deformnet`] did.
@@ -166,6 +193,9 @@ struct TrainRecord {
     kind: &'static str,
     loss: f64,
     chamfer: f64,
+    /// The EMD term, when it is the loss (the Chamfer is then logged but not trained on).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    emd: Option<f64>,
     l1: f64,
     smoothness: f64,
     learning_rate: f64,
@@ -176,23 +206,85 @@ struct TrainRecord {
 struct StepLoss {
     total: Tensor<1>,
     chamfer: Tensor<1>,
+    emd: Option<Tensor<1>>,
     regularization: DeformRegularization,
 }
 
-/// Deforms the batch's templates by `model`'s offsets and measures them against the targets.
+/// Deforms the batch's templates by `model`'s offsets and measures them against the targets,
+/// with the Chamfer loss, or with the EMD loss when `matching` (template point -> target point)
+/// is given; the Chamfer distance is computed either way, for the log.
 ///
 /// # Shapes
-/// - the batch as [`ShapeViewBatch`] documents it; every output `[1]`
-fn step_loss(model: &DeformNet, batch: ShapeViewBatch, config: &DeformTrainConfig) -> Result<StepLoss> {
+/// - the batch as [`ShapeViewBatch`] documents it; `matching`: `[B, N]`; every output `[1]`
+fn step_loss(
+    model: &DeformNet,
+    batch: ShapeViewBatch,
+    matching: Option<Tensor<2, Int>>,
+    config: &DeformTrainConfig,
+) -> Result<StepLoss> {
     let offsets = model.forward(batch.images, batch.template_voxels);
     let points = ffd_displace_grid(batch.template_points, batch.template_basis, offsets.clone())?;
-    let chamfer = chamfer_distance(points, batch.target_points, &ChamferOptions::default())?.distance.reduced()?;
+    let chamfer = chamfer_distance(points.clone(), batch.target_points.clone(), &ChamferOptions::default())?
+        .distance
+        .reduced()?;
+    let emd = matching.map(|m| emd_loss(points, batch.target_points, m, BatchReduction::Mean)).transpose()?;
     let regularization = config.regularizer.init()?.forward(offsets)?;
-    Ok(StepLoss { total: chamfer.clone() + regularization.total.clone(), chamfer, regularization })
+    let fit = emd.clone().unwrap_or_else(|| chamfer.clone());
+    Ok(StepLoss { total: fit + regularization.total.clone(), chamfer, emd, regularization })
+}
+
+/// The figures of one step, read back to the host (weighted means over the devices' pieces).
+#[derive(Debug, Clone, Copy, Default)]
+struct StepFigures {
+    loss: f64,
+    chamfer: f64,
+    emd: Option<f64>,
+    l1: f64,
+    smoothness: f64,
+}
+
+/// The step's batch split over `devices` (one piece each, moved there), each piece's loss
+/// computed by a replica of `model` forked to its device and weighted by its share of the
+/// batch, so that the summed gradients are those of the whole batch's mean loss. The replicas
+/// and weighted losses come back for the backward passes, with the step's figures.
+fn data_parallel_losses(
+    model: &DeformNet,
+    batch: ShapeViewBatch,
+    devices: &[Device],
+    correspondences: Option<&CorrespondenceStore>,
+    config: &DeformTrainConfig,
+    progress: &dyn Progress,
+) -> Result<(Vec<(DeformNet, Tensor<1>)>, StepFigures)> {
+    const OP: &str = "train_deformnet";
+    let b = batch.len() as f64;
+    let mut figures = StepFigures::default();
+    let mut replicas = Vec::with_capacity(devices.len());
+    for (piece, device) in batch.split(devices.len())?.into_iter().zip(devices) {
+        let share = piece.len() as f64 / b;
+        let piece = piece.to_device(device);
+        let replica = model.clone().fork(device);
+        let matching = correspondences.map(|c| c.matchings(&piece, progress)).transpose()?;
+        let loss = step_loss(&replica, piece, matching, config)?;
+        figures.loss += share * read_scalar(OP, loss.total.clone())?;
+        figures.chamfer += share * read_scalar(OP, loss.chamfer.clone())?;
+        if let Some(emd) = &loss.emd {
+            *figures.emd.get_or_insert(0.0) += share * read_scalar(OP, emd.clone())?;
+        }
+        figures.l1 += share * read_scalar(OP, loss.regularization.l1.clone())?;
+        figures.smoothness += share * read_scalar(OP, loss.regularization.smoothness.clone())?;
+        replicas.push((replica, loss.total.mul_scalar(share)));
+    }
+    Ok((replicas, figures))
 }
 
 /// Trains (or continues) the run in `run` up to `total_steps` steps, or less as `session` says,
 /// and leaves a checkpoint at the last step it made.
+///
+/// With several `devices`, each step is data-parallel: the batch is split evenly, a replica of
+/// the model on each device computes its piece's gradients, and burn-optim's `step_multi` sums
+/// them, the same step as on one device up to float rounding (with a trunk using batch
+/// normalization, each piece normalizes with its own statistics: use `group_norm` there). The
+/// first device holds the model between steps and is the one validation and checkpoints use.
 ///
 /// Deterministic: the batch of step `s` depends only on the seeds and `s`, so a run resumed from
 /// a checkpoint computes the same steps as one that never stopped. A step whose loss is not
@@ -209,11 +301,32 @@ pub fn train_deformnet(
     total_steps: u64,
     run: &Path,
     session: Session,
-    device: &Device,
+    devices: &[Device],
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
     config.validate()?;
-    let ad = if device.is_autodiff() { device.clone() } else { device.clone().autodiff() };
+    if devices.is_empty() {
+        return Err(Error::InvalidArgument("train_deformnet needs at least one device".into()));
+    }
+    if devices.len() > config.batch_size {
+        return Err(Error::InvalidArgument(format!(
+            "a batch of {} cannot be split over {} devices",
+            config.batch_size,
+            devices.len()
+        )));
+    }
+    let autodiff = |d: &Device| if d.is_autodiff() { d.clone() } else { d.clone().autodiff() };
+    let replica_devices: Vec<Device> = devices.iter().map(autodiff).collect();
+    let correspondences = match (config.loss, &data.correspondences) {
+        (PointLoss::EmdCorrespondence, None) => {
+            return Err(Error::InvalidArgument(
+                "the EMD loss needs a correspondence store (TrainData::correspondences)".into(),
+            ));
+        }
+        (PointLoss::EmdCorrespondence, Some(store)) => Some(store),
+        (PointLoss::Chamfer, _) => None,
+    };
+    let ad = replica_devices[0].clone();
     let plain = ad.clone().inner();
     let store = CheckpointStore::new(run, config.keep_last)?;
     let has_checkpoints = !store.steps()?.is_empty();
@@ -268,15 +381,22 @@ pub fn train_deformnet(
             let batch = batch?;
             let lr = scheduler.step();
             let rate = lr.base();
-            let loss = step_loss(&model, batch, config)?;
-            let value = read_scalar("train_deformnet", loss.total.clone())?;
+            let (replicas, figures) =
+                data_parallel_losses(&model, batch, &replica_devices, correspondences, config, progress)?;
+            let value = figures.loss;
             state.step += 1;
             state.data_position = state.step * b as u64;
             if value.is_finite() {
                 bad_in_a_row = 0;
-                window.add(value, &loss)?;
-                let grads = GradientsParams::from_grads(loss.total.backward(), &model);
-                model = optimizer.step(lr, model, grads);
+                window.add(&figures);
+                let grads = replicas
+                    .iter()
+                    .zip(&replica_devices)
+                    .map(|((replica, loss), d)| (GradientsParams::from_grads(loss.backward(), replica), d.clone()))
+                    .collect();
+                // step_multi updates each parameter on the device that summed its gradients;
+                // the model comes back to the first device for validation and checkpoints.
+                model = optimizer.step_multi(lr, model, MultiGradientsParams { grads }).fork(&ad);
             } else {
                 bad_in_a_row += 1;
                 report.skipped_steps += 1;
@@ -340,20 +460,23 @@ struct Window {
     steps: usize,
     loss: f64,
     chamfer: f64,
+    emd: Option<f64>,
     l1: f64,
     smoothness: f64,
     since: Option<Instant>,
 }
 
 impl Window {
-    fn add(&mut self, loss: f64, terms: &StepLoss) -> Result<()> {
+    fn add(&mut self, figures: &StepFigures) {
         self.since.get_or_insert_with(Instant::now);
         self.steps += 1;
-        self.loss += loss;
-        self.chamfer += read_scalar("train_deformnet", terms.chamfer.clone())?;
-        self.l1 += read_scalar("train_deformnet", terms.regularization.l1.clone())?;
-        self.smoothness += read_scalar("train_deformnet", terms.regularization.smoothness.clone())?;
-        Ok(())
+        self.loss += figures.loss;
+        self.chamfer += figures.chamfer;
+        if let Some(emd) = figures.emd {
+            *self.emd.get_or_insert(0.0) += emd;
+        }
+        self.l1 += figures.l1;
+        self.smoothness += figures.smoothness;
     }
 
     fn take(&mut self, step: u64, lr: f64) -> Option<TrainRecord> {
@@ -367,6 +490,7 @@ impl Window {
             kind: "train",
             loss: self.loss / n,
             chamfer: self.chamfer / n,
+            emd: self.emd.map(|e| e / n),
             l1: self.l1 / n,
             smoothness: self.smoothness / n,
             learning_rate: lr,

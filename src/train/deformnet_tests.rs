@@ -50,7 +50,7 @@ fn fixture() -> Fixture {
     };
     let train_set = dataset(&train);
     let validation = dataset(&split.select(&index, Subset::Test));
-    Fixture { _dir: dir, data: TrainData { train: train_set, validation: Some(validation) } }
+    Fixture { _dir: dir, data: TrainData { train: train_set, validation: Some(validation), correspondences: None } }
 }
 
 fn config() -> DeformTrainConfig {
@@ -99,8 +99,16 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     let mut c = config();
     c.checkpoint_every = 5;
     let straight = tempfile::tempdir().unwrap();
-    let r =
-        train_deformnet(&f.data, &c, 8, straight.path(), Session::to_end(Start::Fresh), &device, &NoProgress).unwrap();
+    let r = train_deformnet(
+        &f.data,
+        &c,
+        8,
+        straight.path(),
+        Session::to_end(Start::Fresh),
+        std::slice::from_ref(&device),
+        &NoProgress,
+    )
+    .unwrap();
     assert_eq!((r.step, r.skipped_steps), (8, 0));
     let v = r.last_validation.expect("validated at the end");
     assert_eq!(v.items, f.data.validation.as_ref().unwrap().len());
@@ -114,12 +122,28 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     std::fs::copy(straight.path().join("metrics.jsonl"), resumed.path().join("metrics.jsonl")).unwrap();
     let ck = |run: &std::path::Path| run.join("checkpoints").join("step-00000005");
     copy_dir(&ck(straight.path()), &ck(resumed.path()));
-    let again = train_deformnet(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Fresh), &device, &NoProgress)
-        .unwrap_err()
-        .to_string();
+    let again = train_deformnet(
+        &f.data,
+        &c,
+        8,
+        resumed.path(),
+        Session::to_end(Start::Fresh),
+        std::slice::from_ref(&device),
+        &NoProgress,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(again.contains("already holds a training run"), "{again}");
-    let r =
-        train_deformnet(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Resume), &device, &NoProgress).unwrap();
+    let r = train_deformnet(
+        &f.data,
+        &c,
+        8,
+        resumed.path(),
+        Session::to_end(Start::Resume),
+        std::slice::from_ref(&device),
+        &NoProgress,
+    )
+    .unwrap();
     assert_eq!(r.step, 8);
     let (b, _, _) = load_trained(resumed.path(), Some(8), &device).unwrap();
     let (wa, wb) = (weights(&a), weights(&b));
@@ -138,15 +162,26 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     // A call that stops early leaves a checkpoint at its last step.
     let short = tempfile::tempdir().unwrap();
     let first = Session { start: Start::Fresh, max_steps: Some(3), max_seconds: None };
-    assert_eq!(train_deformnet(&f.data, &c, 8, short.path(), first, &device, &NoProgress).unwrap().step, 3);
+    assert_eq!(
+        train_deformnet(&f.data, &c, 8, short.path(), first, std::slice::from_ref(&device), &NoProgress).unwrap().step,
+        3
+    );
     assert_eq!(CheckpointStore::new(short.path(), 1).unwrap().steps().unwrap(), [3]);
 
     // Resuming with another network names the difference.
     let mut other = c.clone();
     other.model.bottleneck = 6;
-    let e = train_deformnet(&f.data, &other, 9, short.path(), Session::to_end(Start::Resume), &device, &NoProgress)
-        .unwrap_err()
-        .to_string();
+    let e = train_deformnet(
+        &f.data,
+        &other,
+        9,
+        short.path(),
+        Session::to_end(Start::Resume),
+        std::slice::from_ref(&device),
+        &NoProgress,
+    )
+    .unwrap_err()
+    .to_string();
     assert!(e.contains("model.bottleneck: 8 vs 6"), "{e}");
 }
 
@@ -175,13 +210,104 @@ fn overfitting_one_batch_lowers_the_chamfer_below_a_quarter() {
     let mut optimizer = c.optimizer();
     let mut curve = Vec::new();
     for step in 0..200 {
-        let loss = step_loss(&model, batch.clone(), &c).unwrap();
+        let loss = step_loss(&model, batch.clone(), None, &c).unwrap();
         if step % 50 == 0 {
             curve.push(read_scalar("test", loss.chamfer.clone()).unwrap());
         }
         let grads = GradientsParams::from_grads(loss.total.backward(), &model);
         model = optimizer.step(c.learning_rate, model, grads);
     }
-    let end = read_scalar("test", step_loss(&model, batch, &c).unwrap().chamfer).unwrap();
+    let end = read_scalar("test", step_loss(&model, batch, None, &c).unwrap().chamfer).unwrap();
     assert!(end < 0.25 * curve[0], "chamfer every 50 steps {curve:?}, then {end}");
+}
+
+/// The EMD loss refuses to start without a store, then trains on matchings it solves once per
+/// (template, target) pair and writes into the store; the log carries the EMD term beside the
+/// Chamfer distance it no longer trains on.
+#[test]
+fn the_emd_loss_trains_on_matchings_it_stores() {
+    let mut f = fixture();
+    let device = Device::flex();
+    let mut c = config();
+    c.loss = PointLoss::EmdCorrespondence;
+    let run = tempfile::tempdir().unwrap();
+    let session = || Session { start: Start::Fresh, max_steps: Some(2), max_seconds: None };
+    let e = train_deformnet(&f.data, &c, 8, run.path(), session(), std::slice::from_ref(&device), &NoProgress)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("correspondence store"), "{e}");
+
+    let store_dir = tempfile::tempdir().unwrap();
+    f.data.correspondences = Some(CorrespondenceStore::new(store_dir.path()));
+    let run = tempfile::tempdir().unwrap();
+    c.log_every = 1;
+    let r = train_deformnet(&f.data, &c, 8, run.path(), session(), std::slice::from_ref(&device), &NoProgress).unwrap();
+    assert_eq!(r.step, 2);
+    let files = walk(store_dir.path());
+    assert_eq!(files, 4, "2 steps of 2 different targets solve 4 matchings");
+    let log = std::fs::read_to_string(run.path().join("metrics.jsonl")).unwrap();
+    let first: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
+    let (emd, chamfer) = (first["emd"].as_f64().unwrap(), first["chamfer"].as_f64().unwrap());
+    assert!(emd > 0.0 && chamfer > 0.0 && emd.is_finite(), "{first}");
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.path().join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["loss"], "EmdCorrespondence");
+}
+
+fn walk(dir: &std::path::Path) -> usize {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| if e.file_type().unwrap().is_dir() { walk(&e.path()) } else { 1 })
+        .sum()
+}
+
+/// One data-parallel step over two devices (flex twice: the same device, which burn allows)
+/// equals the one-device step on the whole batch. The trunk uses group normalization, so each
+/// image's features do not depend on which other images share its piece of the batch. Both
+/// continue from one step-1 checkpoint, so the comparison does not depend on the seeded
+/// initialization (other tests draw from the same global generator in parallel).
+#[test]
+fn a_step_split_over_two_devices_equals_the_whole_batch_step() {
+    let f = fixture();
+    let device = Device::flex();
+    let mut c = config();
+    c.model.image.group_norm = Some(4);
+    c.validate_every = 0;
+    let first = tempfile::tempdir().unwrap();
+    let one_step = |start| Session { start, max_steps: Some(1), max_seconds: None };
+    let one = std::slice::from_ref(&device);
+    train_deformnet(&f.data, &c, 8, first.path(), one_step(Start::Fresh), one, &NoProgress).unwrap();
+    let from_step_1 = || {
+        let run = tempfile::tempdir().unwrap();
+        std::fs::copy(first.path().join("config.json"), run.path().join("config.json")).unwrap();
+        let ck = |r: &std::path::Path| r.join("checkpoints").join("step-00000001");
+        copy_dir(&ck(first.path()), &ck(run.path()));
+        run
+    };
+    let (whole, split) = (from_step_1(), from_step_1());
+    train_deformnet(&f.data, &c, 8, whole.path(), one_step(Start::Resume), one, &NoProgress).unwrap();
+    let two = [device.clone(), device.clone()];
+    let r = train_deformnet(&f.data, &c, 8, split.path(), one_step(Start::Resume), &two, &NoProgress).unwrap();
+    assert_eq!(r.step, 2);
+    let (start, _, _) = load_trained(first.path(), Some(1), &device).unwrap();
+    let (a, _, _) = load_trained(whole.path(), Some(2), &device).unwrap();
+    let (b, _, _) = load_trained(split.path(), Some(2), &device).unwrap();
+    let (w0, wa, wb) = (weights(&start), weights(&a), weights(&b));
+    let moved = wa.iter().zip(&w0).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+    let worst = wa.iter().zip(&wb).map(|(x, y)| (x - y).abs()).fold(0.0f32, f32::max);
+    assert!(worst < 1e-6 && moved > 1e-4, "split vs whole differ by {worst}; the step moved weights by {moved}");
+
+    let e = train_deformnet(
+        &f.data,
+        &c,
+        8,
+        tempfile::tempdir().unwrap().path(),
+        one_step(Start::Fresh),
+        &[device.clone(), device.clone(), device.clone()],
+        &NoProgress,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("cannot be split over 3 devices"), "{e}");
 }

@@ -2,6 +2,7 @@
 //! folder's configuration record and metrics log.
 
 pub mod checkpoint;
+pub mod correspondences;
 pub mod deformnet;
 pub mod retrieval;
 pub mod run_dir;
@@ -9,6 +10,7 @@ pub mod session;
 pub mod validate;
 
 pub use checkpoint::{BestMetric, CheckpointStore, LoopState, Restored, RngState};
+pub use correspondences::CorrespondenceStore;
 pub use run_dir::{MetricsLog, record_config};
 pub use session::{Session, Start};
 pub use validate::{CategoryValidation, Validation, validate};

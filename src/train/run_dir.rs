@@ -60,6 +60,8 @@ fn differences(at: &str, found: &Value, wanted: &Value, out: &mut Vec<String>) {
                 let path = if at.is_empty() { k.clone() } else { format!("{at}.{k}") };
                 match (f.get(k), w.get(k)) {
                     (Some(a), Some(b)) => differences(&path, a, b, out),
+                    // An optional field added after the run was recorded, left unset.
+                    (None, Some(Value::Null)) => {}
                     (Some(a), None) => out.push(format!("{path}: {a} vs absent")),
                     (None, Some(b)) => out.push(format!("{path}: absent vs {b}")),
                     (None, None) => {}

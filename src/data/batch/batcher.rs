@@ -40,6 +40,64 @@ impl ShapeViewBatch {
     pub fn is_empty(&self) -> bool {
         self.targets.is_empty()
     }
+
+    /// Items `start..start + len` (all tensors and lists narrowed along the batch).
+    ///
+    /// # Errors
+    /// A range past the batch's end, or an empty one.
+    pub fn narrow(&self, start: usize, len: usize) -> Result<ShapeViewBatch> {
+        if len == 0 || start + len > self.len() {
+            return Err(Error::shape(
+                "ShapeViewBatch::narrow",
+                format!("items {start}..{} of a batch of {}", start + len, self.len()),
+            ));
+        }
+        Ok(ShapeViewBatch {
+            images: self.images.clone().narrow(0, start, len),
+            template_voxels: self.template_voxels.clone().narrow(0, start, len),
+            template_points: self.template_points.clone().narrow(0, start, len),
+            template_basis: self.template_basis.clone().narrow(0, start, len),
+            target_points: self.target_points.clone().narrow(0, start, len),
+            categories: self.categories.clone().narrow(0, start, len),
+            targets: self.targets[start..start + len].to_vec(),
+            templates: self.templates[start..start + len].to_vec(),
+            views: self.views[start..start + len].to_vec(),
+        })
+    }
+
+    /// The same batch on `device`.
+    pub fn to_device(self, device: &Device) -> ShapeViewBatch {
+        ShapeViewBatch {
+            images: self.images.to_device(device),
+            template_voxels: self.template_voxels.to_device(device),
+            template_points: self.template_points.to_device(device),
+            template_basis: self.template_basis.to_device(device),
+            target_points: self.target_points.to_device(device),
+            categories: self.categories.to_device(device),
+            ..self
+        }
+    }
+
+    /// `parts` consecutive pieces of sizes differing by at most one (the first ones larger),
+    /// for data-parallel steps.
+    ///
+    /// # Errors
+    /// More parts than items, or none.
+    pub fn split(&self, parts: usize) -> Result<Vec<ShapeViewBatch>> {
+        let n = self.len();
+        if parts == 0 || parts > n {
+            return Err(Error::shape("ShapeViewBatch::split", format!("{parts} parts of a batch of {n} items")));
+        }
+        let mut start = 0;
+        (0..parts)
+            .map(|k| {
+                let len = n / parts + usize::from(k < n % parts);
+                let piece = self.narrow(start, len);
+                start += len;
+                piece
+            })
+            .collect()
+    }
 }
 
 /// Stacks [`ShapeViewItem`]s; all items must agree on every size.

@@ -44,6 +44,8 @@ impl BranchWidths {
 pub struct InceptionBlockConfig {
     pub in_channels: usize,
     pub widths: BranchWidths,
+    /// Group normalization with this many groups instead of batch normalization.
+    pub group_norm: Option<usize>,
 }
 
 #[derive(Module, Debug)]
@@ -58,7 +60,8 @@ pub struct InceptionBlock {
 impl InceptionBlockConfig {
     pub fn init(&self, device: &Device) -> InceptionBlock {
         let w = &self.widths;
-        let conv = |i: usize, o: usize, k: usize| ConvBnReluConfig::new(i, o, k).init(device);
+        let conv =
+            |i: usize, o: usize, k: usize| ConvBnReluConfig::new(i, o, k).with_group_norm(self.group_norm).init(device);
         InceptionBlock {
             ones: conv(self.in_channels, w.ones, 1),
             threes: vec![conv(self.in_channels, w.threes_reduce, 1), conv(w.threes_reduce, w.threes, 3)],

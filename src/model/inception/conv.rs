@@ -1,10 +1,12 @@
 use burn::nn::conv::{Conv2d, Conv2dConfig};
-use burn::nn::{BatchNorm, BatchNormConfig, PaddingConfig2d};
+use burn::nn::{BatchNorm, BatchNormConfig, GroupNorm, GroupNormConfig, PaddingConfig2d};
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
 /// A convolution without bias, batch normalization and ReLU: the unit every Inception
-/// branch is built from (torchvision's `BasicConv2d`, batch-norm epsilon 1e-3).
+/// branch is built from (torchvision's `BasicConv2d`, batch-norm epsilon 1e-3). With
+/// `group_norm`, group normalization replaces batch normalization: each image is normalized
+/// on its own, so results do not depend on how a batch is split (several devices, batch 1).
 #[derive(Config, Debug)]
 pub struct ConvBnReluConfig {
     pub in_channels: usize,
@@ -13,12 +15,17 @@ pub struct ConvBnReluConfig {
     pub kernel: usize,
     #[config(default = 1)]
     pub stride: usize,
+    /// Groups of a group normalization instead of batch normalization (must divide `out_channels`).
+    pub group_norm: Option<usize>,
 }
 
 #[derive(Module, Debug)]
 pub struct ConvBnRelu {
     conv: Conv2d,
-    norm: BatchNorm,
+    /// `None` with group normalization; the field keeps its name so that batch-norm weights
+    /// load from files written before the choice existed.
+    norm: Option<BatchNorm>,
+    group_norm: Option<GroupNorm>,
 }
 
 impl ConvBnReluConfig {
@@ -31,7 +38,13 @@ impl ConvBnReluConfig {
                 .with_padding(PaddingConfig2d::Explicit(p, p, p, p))
                 .with_bias(false)
                 .init(device),
-            norm: BatchNormConfig::new(self.out_channels).with_epsilon(1e-3).init(device),
+            norm: self
+                .group_norm
+                .is_none()
+                .then(|| BatchNormConfig::new(self.out_channels).with_epsilon(1e-3).init(device)),
+            group_norm: self
+                .group_norm
+                .map(|g| GroupNormConfig::new(g, self.out_channels).with_epsilon(1e-3).init(device)),
         }
     }
 }
@@ -41,6 +54,12 @@ impl ConvBnRelu {
     /// - `x`: `[batch, in_channels, h, w]`
     /// - returns `[batch, out_channels, ceil(h / stride), ceil(w / stride)]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        relu(self.norm.forward(self.conv.forward(x)))
+        let x = self.conv.forward(x);
+        let x = match (&self.norm, &self.group_norm) {
+            (Some(n), _) => n.forward(x),
+            (None, Some(n)) => n.forward(x),
+            (None, None) => x,
+        };
+        relu(x)
     }
 }

@@ -19,6 +19,10 @@ pub struct InceptionTrunkConfig {
     pub stem_channels: [usize; 2],
     /// Inception blocks per stage; a max pool separates consecutive stages.
     pub stages: Vec<Vec<BranchWidths>>,
+    /// Group normalization with this many groups instead of batch normalization in every
+    /// convolution (GoogLeNet's, `None`): per-image statistics, for data-parallel training on
+    /// small per-device batches. Must divide every convolution's output channels.
+    pub group_norm: Option<usize>,
 }
 
 #[derive(Module, Debug)]
@@ -81,15 +85,26 @@ impl InceptionTrunkConfig {
                 "inception trunk needs an input of at least 8 px, an odd stem kernel and positive widths, got {self:?}"
             )));
         }
+        if let Some(g) = self.group_norm {
+            let mut widths: Vec<usize> = self.stem_channels.to_vec();
+            for w in self.stages.iter().flatten() {
+                widths.extend([w.ones, w.threes_reduce, w.threes, w.fives_reduce, w.fives, w.pool_proj]);
+            }
+            if let Some(bad) = widths.iter().find(|&&c| g == 0 || c % g != 0) {
+                return Err(crate::Error::InvalidArgument(format!(
+                    "inception trunk: group_norm = {g} groups must divide every convolution's channels, not {bad}"
+                )));
+            }
+        }
         Ok(())
     }
 
     pub fn init(&self, device: &Device) -> InceptionTrunk {
         let [c0, c1] = self.stem_channels;
         let stem = vec![
-            ConvBnReluConfig::new(3, c0, self.stem_kernel).with_stride(2).init(device),
-            ConvBnReluConfig::new(c0, c0, 1).init(device),
-            ConvBnReluConfig::new(c0, c1, 3).init(device),
+            ConvBnReluConfig::new(3, c0, self.stem_kernel).with_stride(2).with_group_norm(self.group_norm).init(device),
+            ConvBnReluConfig::new(c0, c0, 1).with_group_norm(self.group_norm).init(device),
+            ConvBnReluConfig::new(c0, c1, 3).with_group_norm(self.group_norm).init(device),
         ];
         let mut in_channels = c1;
         let stages = self
@@ -99,7 +114,8 @@ impl InceptionTrunkConfig {
                 stage
                     .iter()
                     .map(|w| {
-                        let block = InceptionBlockConfig::new(in_channels, *w).init(device);
+                        let block =
+                            InceptionBlockConfig::new(in_channels, *w).with_group_norm(self.group_norm).init(device);
                         in_channels = w.out_channels();
                         block
                     })
