@@ -8,6 +8,8 @@ use std::time::Instant;
 use deformnet::data::batch::{DatasetConfig, ImageConfig, ShapeViewDataset, TemplatePool, TemplateSampler};
 use deformnet::data::cache::ShapeCache;
 use deformnet::data::{ShapeRecord, Subset};
+use deformnet::eval::figures::{GridRow, Panel, visual_grid};
+use deformnet::eval::reconstruction::GridItem;
 use deformnet::eval::{EvalModels, EvalOptions, evaluate_reconstruction, table_markdown};
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RetrievalIndex};
@@ -31,6 +33,10 @@ pub struct EvalArgs {
     /// retrieved templates as the main run.
     #[arg(long, value_parser = parse_variant)]
     pub variant: Vec<(String, PathBuf)>,
+    /// A run trained with `--loss emd`, for Table 3 (CD-trained vs EMD-trained), on the same
+    /// retrieved templates as the main run.
+    #[arg(long)]
+    pub emd_checkpoint: Option<PathBuf>,
     /// The retrieval run (embedding and train index); default: the one the run was trained with.
     #[arg(long)]
     pub retrieval: Option<PathBuf>,
@@ -83,6 +89,7 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         .iter()
         .map(|(n, r)| load_trained(r, None, &device).map(|(m, _, s)| (n.clone(), m, s)))
         .collect::<Result<_>>()?;
+    let emd_trained = a.emd_checkpoint.as_deref().map(|r| load_trained(r, None, &device)).transpose()?;
     let retrieval = retrieval_run(&a, &config.templates)?;
     let index = RetrievalIndex::load(&retrieval)?;
     let embedder = Embedder::load(&retrieval, &device)?;
@@ -104,6 +111,7 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         model: &model,
         no_retrieval: no_retrieval.as_ref().map(|(m, _, _)| m),
         variants: variants.iter().map(|(n, m, _)| (n.clone(), m)).collect(),
+        emd_trained: emd_trained.as_ref().map(|(m, _, _)| m),
         embedder: &embedder,
         index: &index,
     };
@@ -123,13 +131,16 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         "checkpoint_step": step,
         "no_retrieval_checkpoint": a.no_retrieval_checkpoint.as_ref().map(|p| p.display().to_string()),
         "no_retrieval_step": no_retrieval.as_ref().map(|(_, _, s)| s),
+        "emd_checkpoint": a.emd_checkpoint.as_ref().map(|p| p.display().to_string()),
+        "emd_step": emd_trained.as_ref().map(|(_, _, s)| s),
         "variants": a.variant.iter().zip(&variants).map(|((n, r), (_, _, s))| serde_json::json!({"name": n, "run": r.display().to_string(), "step": s})).collect::<Vec<_>>(),
         "retrieval": retrieval.display().to_string(),
         "seconds": seconds,
         "command": command.join(" "),
     });
     std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
-    let json = serde_json::json!({ "run": header, "rows": results.rows, "items": results.items });
+    let json =
+        serde_json::json!({ "run": header, "rows": results.rows, "dense": results.dense, "items": results.items });
     write(&a.out.join("results.json"), &serde_json::to_string_pretty(&json).unwrap_or_default())?;
     let table = |name: &str| -> Vec<deformnet::eval::ResultRow> {
         results.rows.iter().filter(|r| r.table == name).cloned().collect()
@@ -163,8 +174,29 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
             table_markdown(&table("table2"), "Ours")
         );
     }
+    if let (Some(run), Some((_, _, s))) = (&a.emd_checkpoint, &emd_trained) {
+        md += &format!(
+            "\n## Table 3: CD-trained (Ours, `{}` at step {step}) vs EMD-trained (`{}` at step {s}), on both metrics, \
+             on the same retrieved templates\n\n{}",
+            a.checkpoint.display(),
+            run.display(),
+            table_markdown(&table("table3"), "Ours")
+        );
+    }
+    if !results.dense.is_empty() {
+        let ours = table("table1");
+        let sparse = |c: &str| ours.iter().find(|r| r.method == "Ours" && r.category == c).map(|r| r.cd);
+        md += &format!(
+            "\n## Dense output\n\nThe model, trained on 1024 points, deforms the template's {} dense samples by the \
+             same lattice offsets; CD against the truth's dense samples (first view of each test shape; the 1024-point \
+             column is over all views). F-scores at 1% of the box diagonal.\n\n{}",
+            results.dense[0].points,
+            deformnet::eval::dense_markdown(&results.dense, &sparse)
+        );
+    }
     md += &figures(&a, &results.items)?;
     md += &grid(&a, &results.grid)?;
+    md += &meshes(&a, &results.grid, &shapes)?;
     write(&a.out.join("report.md"), &md)?;
     println!("{md}");
     println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
@@ -173,16 +205,21 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
 
 /// The sensitivity scatter and the training curves as PNGs beside the report; their Markdown.
 fn figures(a: &EvalArgs, items: &[deformnet::eval::reconstruction::ItemResult]) -> Result<String> {
-    use deformnet::eval::figures::{line_chart, scatter_with_diagonal};
+    use deformnet::eval::figures::{ChartText, Series, line_chart, scatter_with_diagonal};
     use deformnet::eval::{RANDOM_TEMPLATE, paired_cd};
     let mut md = String::from("\n## Figures\n");
     let random = paired_cd(items, RANDOM_TEMPLATE, "No Rtrv");
     let retrieved = paired_cd(items, "Rtrv", "Ours");
-    let (img, top) = scatter_with_diagonal(&[&random, &retrieved], 480);
+    let text = ChartText { title: "Sensitivity to the template", x: "CD(template, truth)", y: "CD(output, truth)" };
+    let series = [
+        Series { label: "No Rtrv, random template", points: &random },
+        Series { label: "Ours, retrieved template", points: &retrieved },
+    ];
+    let (img, top) = scatter_with_diagonal(&series, &text, 560)?;
     super::reconstruct::write_png(&a.out.join("sensitivity.png"), &img)?;
     md += &format!(
-        "\n![sensitivity](sensitivity.png)\n\nSensitivity to the template: x = CD(template, truth), y = CD(output, \
-         truth), both axes 0 to {top:.3}, grey y = x. Orange: No Rtrv on a random template ({} images); blue: Ours on the \
+        "\n![sensitivity](sensitivity.png)\n\nSensitivity to the template: each dot one image, x = CD(template, truth), \
+         y = CD(output, truth), both axes 0 to {top:.3}: No Rtrv on a random template ({} images) and Ours on the \
          retrieved template ({} images). Below the diagonal the deformation helped.\n",
         random.len(),
         retrieved.len()
@@ -198,42 +235,118 @@ fn figures(a: &EvalArgs, items: &[deformnet::eval::reconstruction::ItemResult]) 
         };
         let (train, val, template) =
             (series("train", "chamfer"), series("validation", "chamfer"), series("validation", "template_chamfer"));
-        let (img, (xm, ym)) = line_chart(&[&train, &val, &template], (640, 320));
+        let text = ChartText { title: "Training", x: "step", y: "Chamfer distance" };
+        let series = [
+            Series { label: "train (Chamfer term, mean of 25 steps)", points: &train },
+            Series { label: "validation, output", points: &val },
+            Series { label: "validation, undeformed template", points: &template },
+        ];
+        let img = line_chart(&series, &text, (720, 400))?;
         super::reconstruct::write_png(&a.out.join("training_curves.png"), &img)?;
         md += &format!(
-            "\n![training curves](training_curves.png)\n\nTraining curves of `{}`: x = step (0 to {xm:.0}), y = Chamfer \
-             (0 to {ym:.4}). Orange: training loss's Chamfer term (means over 25 steps); blue: validation Chamfer of the \
-             output; green: validation Chamfer of the undeformed templates.\n",
+            "\n![training curves](training_curves.png)\n\nTraining curves of `{}` (the Chamfer distance in the cache's \
+             frame, not the evaluation's).\n",
             log.display()
         );
     }
     Ok(md)
 }
 
-/// The visual grid PNG and its Markdown.
-fn grid(a: &EvalArgs, items: &[deformnet::eval::reconstruction::GridItem]) -> Result<String> {
-    use deformnet::eval::figures::{GridRow, visual_grid};
-    if items.is_empty() {
-        return Ok(String::new());
-    }
-    let images: Vec<image::RgbaImage> = items
+/// The inputs of the grid's images, composited on white.
+fn inputs(items: &[GridItem]) -> Result<Vec<image::RgbaImage>> {
+    items
         .iter()
         .map(|g| {
             let rgba = deformnet::io::load_image_rgba(&g.image)?;
             Ok(image::DynamicImage::ImageRgb8(deformnet::io::composite(&rgba, [255; 3])).to_rgba8())
         })
-        .collect::<Result<_>>()?;
+        .collect()
+}
+
+fn names(items: &[GridItem]) -> String {
+    items.iter().map(|g| format!("{} {}", g.category.name(), g.target.id)).collect::<Vec<_>>().join("; ")
+}
+
+/// The visual grid and, when the dense clouds were kept, the dense grid: PNGs and Markdown.
+fn grid(a: &EvalArgs, items: &[GridItem]) -> Result<String> {
+    if items.is_empty() {
+        return Ok(String::new());
+    }
+    let images = inputs(items)?;
     let rows: Vec<GridRow> = items
         .iter()
         .zip(&images)
-        .map(|(g, img)| GridRow { input: img, view: g.view, clouds: [&g.template, &g.output, &g.truth] })
+        .map(|(g, img)| GridRow {
+            input: img,
+            view: g.view,
+            panels: [Panel::Cloud(&g.template), Panel::Cloud(&g.output), Panel::Cloud(&g.truth)],
+        })
         .collect();
     super::reconstruct::write_png(&a.out.join("visual_grid.png"), &visual_grid(&rows, 192)?)?;
-    let names: Vec<String> = items.iter().map(|g| format!("{} {}", g.category.name(), g.target)).collect();
-    Ok(format!(
+    let mut md = format!(
         "\n![visual grid](visual_grid.png)\n\nVisual grid, one row per image ({}): the input, the retrieved template \
          (blue), Ours (orange), the ground truth (green), 1024 points each, seen from the input's camera.\n",
-        names.join("; ")
+        names(items)
+    );
+    let dense: Vec<(&GridItem, &image::RgbaImage)> =
+        items.iter().zip(&images).filter(|(g, _)| g.dense.is_some()).collect();
+    let rows: Vec<GridRow> = dense
+        .iter()
+        .filter_map(|(g, img)| {
+            let d = g.dense.as_ref()?;
+            Some(GridRow {
+                input: img,
+                view: g.view,
+                panels: [Panel::Cloud(&d.template), Panel::Cloud(&d.output), Panel::Cloud(&d.truth)],
+            })
+        })
+        .collect();
+    if let Some(points) = dense.first().and_then(|(g, _)| g.dense.as_ref()).map(|d| d.output.len()) {
+        super::reconstruct::write_png(&a.out.join("dense_output.png"), &visual_grid(&rows, 256)?)?;
+        md += &format!(
+            "\n![dense output](dense_output.png)\n\nDense output, the same images: the template's {points} dense \
+             samples (blue), moved by the lattice offsets the model predicted for its 1024 points (orange), and the \
+             truth's {points} samples (green).\n"
+        );
+    }
+    Ok(md)
+}
+
+/// The template meshes deformed by each grid image's offsets: OBJ files under `meshes/` and a
+/// grid of input, template mesh, deformed mesh and the truth's mesh.
+fn meshes(a: &EvalArgs, items: &[GridItem], shapes: &deformnet::data::ShapeIndex) -> Result<String> {
+    let mut rows = Vec::new();
+    let dir = a.out.join("meshes");
+    std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
+    let mut kept = Vec::new();
+    for g in items {
+        let (Some(template), Some(truth)) = (shapes.get(&g.template_key), shapes.get(&g.target)) else { continue };
+        let mesh = template.read_mesh()?;
+        let deformed = g.lattice.deform_mesh(&mesh, &g.offsets)?;
+        let name = format!("{}-{}", g.category.name(), g.target.id);
+        deformnet::io::write_obj(dir.join(format!("{name}.obj")), &deformed)?;
+        rows.push((mesh, deformed, truth.read_mesh()?));
+        kept.push(g.clone());
+    }
+    if kept.is_empty() {
+        return Ok(String::new());
+    }
+    let images = inputs(&kept)?;
+    let grid_rows: Vec<GridRow> = kept
+        .iter()
+        .zip(&images)
+        .zip(&rows)
+        .map(|((g, img), (m, d, t))| GridRow {
+            input: img,
+            view: g.view,
+            panels: [Panel::Mesh(m), Panel::Mesh(d), Panel::Mesh(t)],
+        })
+        .collect();
+    super::reconstruct::write_png(&a.out.join("mesh_output.png"), &visual_grid(&grid_rows, 192)?)?;
+    Ok(format!(
+        "\n![mesh output](mesh_output.png)\n\nMesh output, the same images: the retrieved template's mesh (blue), its \
+         vertices moved by the same FFD (orange, written to `meshes/CATEGORY-TARGET.obj`), and the truth's mesh \
+         (green).\n"
     ))
 }
 

@@ -1,77 +1,52 @@
-//! The evaluation's figures as PNGs, drawn with the image crate (axes without text: the report
-//! that embeds a figure says what its axes are and their ranges).
+//! The evaluation's figures as PNGs: charts drawn with plotters (text in the embedded DejaVu
+//! Sans, so no system font is needed), clouds and meshes with the project's renderer.
+
+use std::sync::Once;
 
 use image::{Rgba, RgbaImage};
+use plotters::prelude::*;
 
-const WHITE: Rgba<u8> = Rgba([255, 255, 255, 255]);
-const AXIS: Rgba<u8> = Rgba([60, 60, 60, 255]);
-const GUIDE: Rgba<u8> = Rgba([170, 170, 170, 255]);
+use crate::{Error, Result};
+
+const WHITE_PX: Rgba<u8> = Rgba([255, 255, 255, 255]);
 /// Series colours, in order.
 pub const COLOURS: [[u8; 3]; 4] = [[200, 80, 50], [60, 110, 200], [60, 160, 80], [150, 80, 170]];
-const MARGIN: u32 = 30;
+const GUIDE: RGBColor = RGBColor(150, 150, 150);
+const FONT: &str = "sans-serif";
 
-/// A plot area mapping data ranges to pixels.
-struct Frame {
-    image: RgbaImage,
-    x: (f64, f64),
-    y: (f64, f64),
+static FONT_ONCE: Once = Once::new();
+
+/// plotters' ab_glyph backend draws only fonts registered by name.
+fn register_font() {
+    FONT_ONCE.call_once(|| {
+        static DEJAVU: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+        // The bytes are a valid TrueType file, embedded at build time.
+        plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU).ok();
+    });
 }
 
-impl Frame {
-    fn new(size: (u32, u32), x: (f64, f64), y: (f64, f64)) -> Self {
-        let mut image = RgbaImage::from_pixel(size.0, size.1, WHITE);
-        let (w, h) = size;
-        for px in MARGIN..w - MARGIN / 2 {
-            image.put_pixel(px, h - MARGIN, AXIS);
-        }
-        for py in MARGIN / 2..=h - MARGIN {
-            image.put_pixel(MARGIN, py, AXIS);
-        }
-        // Ticks at tenths of each axis.
-        for t in 0..=10 {
-            let px = MARGIN + (w - MARGIN - MARGIN / 2) * t / 10;
-            let py = h - MARGIN - (h - MARGIN - MARGIN / 2) * t / 10;
-            for d in 0..4 {
-                image.put_pixel(px, h - MARGIN + d, AXIS);
-                image.put_pixel(MARGIN - d, py, AXIS);
-            }
-        }
-        Frame { image, x, y }
-    }
+/// One named series of `(x, y)` points.
+#[derive(Debug, Clone, Copy)]
+pub struct Series<'a> {
+    pub label: &'a str,
+    pub points: &'a [(f64, f64)],
+}
 
-    fn to_px(&self, x: f64, y: f64) -> (f64, f64) {
-        let (w, h) = self.image.dimensions();
-        let fx = (x - self.x.0) / (self.x.1 - self.x.0).max(f64::MIN_POSITIVE);
-        let fy = (y - self.y.0) / (self.y.1 - self.y.0).max(f64::MIN_POSITIVE);
-        (
-            MARGIN as f64 + fx * f64::from(w - MARGIN - MARGIN / 2),
-            f64::from(h - MARGIN) - fy * f64::from(h - MARGIN - MARGIN / 2),
-        )
-    }
+/// A chart's title and axis names.
+#[derive(Debug, Clone, Copy)]
+pub struct ChartText<'a> {
+    pub title: &'a str,
+    pub x: &'a str,
+    pub y: &'a str,
+}
 
-    fn dot(&mut self, x: f64, y: f64, colour: [u8; 3]) {
-        let (px, py) = self.to_px(x, y);
-        for dy in -1..=1 {
-            for dx in -1..=1 {
-                let (qx, qy) = (px.round() as i64 + dx, py.round() as i64 + dy);
-                if qx >= 0 && qy >= 0 && (qx as u32) < self.image.width() && (qy as u32) < self.image.height() {
-                    self.image.put_pixel(qx as u32, qy as u32, Rgba([colour[0], colour[1], colour[2], 255]));
-                }
-            }
-        }
-    }
+fn colour(k: usize) -> RGBColor {
+    let c = COLOURS[k % COLOURS.len()];
+    RGBColor(c[0], c[1], c[2])
+}
 
-    fn line(&mut self, a: (f64, f64), b: (f64, f64), colour: Rgba<u8>) {
-        let (p, q) = (self.to_px(a.0, a.1), self.to_px(b.0, b.1));
-        let n = ((q.0 - p.0).abs().max((q.1 - p.1).abs()).ceil() as usize).max(1);
-        for i in 0..=n {
-            let t = i as f64 / n as f64;
-            let (x, y) = (p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1));
-            if x >= 0.0 && y >= 0.0 && (x as u32) < self.image.width() && (y as u32) < self.image.height() {
-                self.image.put_pixel(x as u32, y as u32, colour);
-            }
-        }
-    }
+fn chart_error(e: impl std::fmt::Display) -> Error {
+    Error::InvalidArgument(format!("drawing a chart: {e}"))
 }
 
 /// The range `[0, max]` of the values, a little wider so nothing sits on the border.
@@ -80,61 +55,147 @@ fn upper(values: impl Iterator<Item = f64>) -> f64 {
     if m > 0.0 { m * 1.05 } else { 1.0 }
 }
 
-/// A scatter of `(x, y)` series with the line `y = x`, both axes from 0 to the largest value
+/// Draws into an RGB buffer of `size` with `draw`, then hands it back as RGBA.
+fn draw_rgb(
+    size: (u32, u32),
+    draw: impl FnOnce(&DrawingArea<BitMapBackend, plotters::coord::Shift>) -> Result<()>,
+) -> Result<RgbaImage> {
+    register_font();
+    let mut buffer = vec![255u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, size).into_drawing_area();
+        draw(&root)?;
+        root.present().map_err(chart_error)?;
+    }
+    let rgb = image::RgbImage::from_raw(size.0, size.1, buffer)
+        .ok_or_else(|| Error::InvalidArgument("chart buffer of the wrong size".into()))?;
+    Ok(image::DynamicImage::ImageRgb8(rgb).to_rgba8())
+}
+
+/// Tick labels: whole numbers from 10 up (steps), otherwise the shortest decimal of the
+/// value rounded to 6 places (no float noise such as 0.30000000000000004).
+fn tick(v: &f64) -> String {
+    if v.abs() >= 10.0 { format!("{v:.0}") } else { format!("{}", (v * 1e6).round() / 1e6) }
+}
+
+/// A chart of `series` on axes `[0, x_max] x [0, y_max]`, as dots or as lines with dots.
+fn chart(
+    size: (u32, u32),
+    text: &ChartText,
+    series: &[Series],
+    (x_max, y_max): (f64, f64),
+    diagonal: bool,
+    lines: bool,
+) -> Result<RgbaImage> {
+    draw_rgb(size, |root| {
+        root.fill(&WHITE).map_err(chart_error)?;
+        let mut chart = ChartBuilder::on(root)
+            .caption(text.title, (FONT, 16))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(64)
+            .build_cartesian_2d(0f64..x_max, 0f64..y_max)
+            .map_err(chart_error)?;
+        chart
+            .configure_mesh()
+            .light_line_style(RGBColor(235, 235, 235))
+            .x_desc(text.x)
+            .y_desc(text.y)
+            .x_label_formatter(&tick)
+            .y_label_formatter(&tick)
+            .label_style((FONT, 12))
+            .axis_desc_style((FONT, 13))
+            .draw()
+            .map_err(chart_error)?;
+        if diagonal {
+            let top = x_max.min(y_max);
+            chart
+                .draw_series(LineSeries::new([(0.0, 0.0), (top, top)], GUIDE.stroke_width(1)))
+                .map_err(chart_error)?
+                .label("y = x")
+                .legend(|(x, y)| PathElement::new([(x, y), (x + 18, y)], GUIDE));
+        }
+        for (k, s) in series.iter().enumerate() {
+            let c = colour(k);
+            if lines {
+                chart.draw_series(LineSeries::new(s.points.iter().copied(), c.stroke_width(2))).map_err(chart_error)?;
+            }
+            chart
+                .draw_series(s.points.iter().map(|&p| Circle::new(p, 2, c.filled())))
+                .map_err(chart_error)?
+                .label(format!("{} ({})", s.label, s.points.len()))
+                .legend(move |(x, y)| Circle::new((x + 9, y), 4, c.filled()));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .label_font((FONT, 12))
+            .background_style(WHITE.mix(0.85))
+            .border_style(RGBColor(180, 180, 180))
+            .draw()
+            .map_err(chart_error)?;
+        Ok(())
+    })
+}
+
+/// A scatter of the series with the guide `y = x`, both axes from 0 to the largest value
 /// (returned, for the caption).
-pub fn scatter_with_diagonal(series: &[&[(f64, f64)]], size: u32) -> (RgbaImage, f64) {
-    let top = upper(series.iter().flat_map(|s| s.iter().flat_map(|&(x, y)| [x, y])));
-    let mut f = Frame::new((size, size), (0.0, top), (0.0, top));
-    f.line((0.0, 0.0), (top, top), GUIDE);
-    for (k, s) in series.iter().enumerate() {
-        for &(x, y) in s.iter() {
-            f.dot(x, y, COLOURS[k % COLOURS.len()]);
-        }
-    }
-    (f.image, top)
+///
+/// # Errors
+/// plotters failing to draw (for example a size too small for the axes).
+pub fn scatter_with_diagonal(series: &[Series], text: &ChartText, size: u32) -> Result<(RgbaImage, f64)> {
+    let top = upper(series.iter().flat_map(|s| s.points.iter().flat_map(|&(x, y)| [x, y])));
+    Ok((chart((size, size), text, series, (top, top), true, false)?, top))
 }
 
-/// Lines through each series' `(x, y)` points (x ascending), axes from 0 to the largest x and
-/// y (returned, for the caption).
-pub fn line_chart(series: &[&[(f64, f64)]], size: (u32, u32)) -> (RgbaImage, (f64, f64)) {
-    let xmax = upper(series.iter().flat_map(|s| s.iter().map(|p| p.0)));
-    let ymax = upper(series.iter().flat_map(|s| s.iter().map(|p| p.1)));
-    let mut f = Frame::new(size, (0.0, xmax), (0.0, ymax));
-    for (k, s) in series.iter().enumerate() {
-        let c = COLOURS[k % COLOURS.len()];
-        for w in s.windows(2) {
-            f.line(w[0], w[1], Rgba([c[0], c[1], c[2], 255]));
-        }
-        for &(x, y) in s.iter() {
-            f.dot(x, y, c);
-        }
-    }
-    (f.image, (xmax, ymax))
+/// Lines through each series' points (x ascending), axes from 0 to the largest x and y.
+///
+/// # Errors
+/// plotters failing to draw.
+pub fn line_chart(series: &[Series], text: &ChartText, size: (u32, u32)) -> Result<RgbaImage> {
+    let x_max = upper(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let y_max = upper(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    chart(size, text, series, (x_max, y_max), false, true)
 }
 
-/// One row of the visual grid: the input image and three clouds seen from the input's camera.
+/// What one panel of a grid row shows.
+#[derive(Debug, Clone, Copy)]
+pub enum Panel<'a> {
+    Cloud(&'a [crate::geometry::Vec3]),
+    Mesh(&'a crate::geometry::TriMesh),
+}
+
+/// One row of a grid: the input image and three panels (template, output, ground truth) seen
+/// from the input's camera.
 pub struct GridRow<'a> {
     pub input: &'a RgbaImage,
     pub view: crate::render::ViewParams,
-    /// Template, output, ground truth.
-    pub clouds: [&'a [crate::geometry::Vec3]; 3],
+    pub panels: [Panel<'a>; 3],
 }
 
-/// The visual grid: per row, the input image, the retrieved template, the output and the ground
-/// truth, each `cell` pixels square, the clouds rendered from the input's view.
+/// A grid of reconstructions: per row, the input image, then the template (blue), the output
+/// (orange) and the ground truth (green), each `cell` pixels square and rendered from the
+/// input's view.
 ///
 /// # Errors
 /// A view the camera cannot be built from.
-pub fn visual_grid(rows: &[GridRow], cell: u32) -> crate::Result<RgbaImage> {
-    let mut sheet = RgbaImage::from_pixel(4 * cell, cell * rows.len().max(1) as u32, WHITE);
+pub fn visual_grid(rows: &[GridRow], cell: u32) -> Result<RgbaImage> {
+    let mut sheet = RgbaImage::from_pixel(4 * cell, cell * rows.len().max(1) as u32, WHITE_PX);
     for (r, row) in rows.iter().enumerate() {
         let y = i64::from(cell) * r as i64;
         let input = image::imageops::resize(row.input, cell, cell, image::imageops::FilterType::Triangle);
         image::imageops::overlay(&mut sheet, &input, 0, y);
         let camera = crate::render::Camera::from_view(&row.view, cell, cell)?;
         let colours = [[120, 120, 200], [200, 90, 60], [90, 160, 90]];
-        for (k, (cloud, colour)) in row.clouds.iter().zip(colours).enumerate() {
-            let img = crate::render::render_points(cloud, &camera, colour, 1.5);
+        for (k, (panel, colour)) in row.panels.iter().zip(colours).enumerate() {
+            let img = match panel {
+                // Denser clouds get smaller dots so that they stay readable.
+                Panel::Cloud(c) => {
+                    let radius = if c.len() > 4096 { 0.8 } else { 1.5 };
+                    crate::render::render_points(c, &camera, colour, radius)
+                }
+                Panel::Mesh(m) => crate::render::render_mesh(m, &camera, colour),
+            };
             image::imageops::overlay(&mut sheet, &img, i64::from(cell) * (k as i64 + 1), y);
         }
     }
@@ -144,27 +205,69 @@ pub fn visual_grid(rows: &[GridRow], cell: u32) -> crate::Result<RgbaImage> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::geometry::Vec3;
 
-    /// The diagonal runs corner to corner; a point lands where its value says.
+    fn count(img: &RgbaImage, f: impl Fn(&Rgba<u8>) -> bool) -> usize {
+        img.pixels().filter(|p| f(p)).count()
+    }
+
+    fn is(c: [u8; 3]) -> impl Fn(&Rgba<u8>) -> bool {
+        move |p| p.0[..3] == c
+    }
+
+    /// Mean pixel position of a colour.
+    fn centroid(img: &RgbaImage, c: [u8; 3]) -> (f64, f64) {
+        let hits: Vec<(u32, u32)> =
+            img.enumerate_pixels().filter(|(_, _, p)| p.0[..3] == c).map(|(x, y, _)| (x, y)).collect();
+        let n = hits.len().max(1) as f64;
+        (hits.iter().map(|h| f64::from(h.0)).sum::<f64>() / n, hits.iter().map(|h| f64::from(h.1)).sum::<f64>() / n)
+    }
+
+    fn right_half(img: &RgbaImage) -> RgbaImage {
+        let (w, h) = img.dimensions();
+        image::imageops::crop_imm(img, w / 2, 0, w - w / 2, h).to_image()
+    }
+
+    const TEXT: ChartText = ChartText { title: "title", x: "x axis", y: "y axis" };
+
+    /// A point far right and low lands in the right, lower part of the plot; the guide, the
+    /// axes' text and the legend are drawn.
     #[test]
-    fn scatter_puts_points_and_the_diagonal_where_the_values_say() {
-        let (img, top) = scatter_with_diagonal(&[&[(1.0, 1.0), (2.0, 0.5)]], 200);
+    fn scatter_puts_points_where_the_values_say_with_text() {
+        let points = [(2.0, 0.2)];
+        let (img, top) = scatter_with_diagonal(&[Series { label: "a", points: &points }], &TEXT, 300).unwrap();
         assert!((top - 2.1).abs() < 1e-9);
-        // (2, 0.5): x at 2/2.1 of the plot width, y at 0.5/2.1 of its height from the bottom.
-        let (px, py): (f64, f64) = (30.0 + 2.0 / 2.1 * 155.0, 170.0 - 0.5 / 2.1 * 155.0);
-        assert_eq!(img.get_pixel(px.round() as u32, py.round() as u32), &Rgba([200, 80, 50, 255]));
-        // The diagonal's middle is grey (the guide), the background white.
-        assert_eq!(img.get_pixel(30 + 155 / 4, 170 - 155 / 4), &GUIDE);
-        assert_eq!(img.get_pixel(190, 20), &WHITE);
-        let painted = img.pixels().filter(|p| **p != WHITE).count();
-        assert!(painted > 400, "axes, ticks, guide and dots: {painted} pixels");
+        assert_eq!(img.dimensions(), (300, 300));
+        // The plot's dot plus the legend's marker; the dot dominates the right half.
+        let (cx, cy) = centroid(&right_half(&img), COLOURS[0]);
+        assert!(cx > 0.5 * 150.0 && cy > 0.6 * 300.0, "dot centroid ({cx}, {cy}) of the right half");
+        let guide = count(&img, |p| p.0[..3].iter().all(|&v| (140..=160).contains(&v)));
+        assert!(guide > 150, "the y = x guide (grey 150, blended at its edges): {guide} pixels");
+        let dark = count(&img, |p| p.0[..3].iter().all(|&v| v < 90));
+        assert!(dark > 300, "axes, tick labels and titles: {dark} dark pixels");
+    }
+
+    /// A rising line: its colour is painted, and more of it in the upper right than the lower right.
+    #[test]
+    fn line_chart_draws_each_series_along_its_values() {
+        let rising: Vec<(f64, f64)> = (0..=10).map(|i| (f64::from(i), f64::from(i))).collect();
+        let flat: Vec<(f64, f64)> = (0..=10).map(|i| (f64::from(i), 0.5)).collect();
+        let series = [Series { label: "rising", points: &rising }, Series { label: "flat", points: &flat }];
+        let img = line_chart(&series, &TEXT, (400, 240)).unwrap();
+        assert_eq!(img.dimensions(), (400, 240));
+        let right = right_half(&img);
+        let (_, rising_y) = centroid(&right, COLOURS[0]);
+        let (_, flat_y) = centroid(&right, COLOURS[1]);
+        assert!(rising_y < flat_y, "the rising line is above the flat one on the right: {rising_y} vs {flat_y}");
+        assert!(count(&img, is(COLOURS[0])) > 200 && count(&img, is(COLOURS[1])) > 200);
     }
 
     #[test]
     fn the_grid_has_one_row_per_item_with_every_panel_drawn() {
         let input = RgbaImage::from_pixel(137, 137, Rgba([10, 20, 30, 255]));
-        let cloud: Vec<crate::geometry::Vec3> =
+        let cloud: Vec<Vec3> =
             (0..200).map(|i| [(i % 10) as f32 * 0.04 - 0.2, (i / 10) as f32 * 0.02 - 0.2, 0.0]).collect();
+        let mesh = crate::geometry::primitives::cuboid([0.0; 3], [0.2, 0.2, 0.2]).unwrap();
         let view = crate::render::ViewParams {
             azimuth_deg: 30.0,
             elevation_deg: 20.0,
@@ -172,7 +275,8 @@ mod tests {
             distance: 1.6,
             fov_deg: crate::render::R2N2_FOV_DEG,
         };
-        let row = GridRow { input: &input, view, clouds: [&cloud, &cloud, &cloud] };
+        let row =
+            GridRow { input: &input, view, panels: [Panel::Cloud(&cloud), Panel::Mesh(&mesh), Panel::Cloud(&cloud)] };
         let grid = visual_grid(&[row], 100).unwrap();
         assert_eq!(grid.dimensions(), (400, 100));
         assert_eq!(grid.get_pixel(50, 50), &Rgba([10, 20, 30, 255]));
@@ -183,18 +287,5 @@ mod tests {
                 .count();
             assert!(painted > 50, "panel {k}: {painted} pixels drawn");
         }
-    }
-
-    #[test]
-    fn line_chart_connects_consecutive_points() {
-        let (img, (xm, ym)) = line_chart(&[&[(0.0, 0.0), (10.0, 4.0)]], (220, 120));
-        assert!((xm - 10.5).abs() < 1e-9 && (ym - 4.2).abs() < 1e-9);
-        let colour = Rgba([200, 80, 50, 255]);
-        // Halfway along the segment.
-        let (px, py): (f64, f64) = (30.0 + 5.0 / 10.5 * 175.0, 90.0 - 2.0 / 4.2 * 75.0);
-        let near = (-1i64..=1)
-            .flat_map(|d| (-1i64..=1).map(move |e| (d, e)))
-            .any(|(d, e)| img.get_pixel((px as i64 + d) as u32, (py as i64 + e) as u32) == &colour);
-        assert!(near, "no line near ({px}, {py})");
     }
 }

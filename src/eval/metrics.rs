@@ -41,21 +41,52 @@ pub fn point_metrics(prediction: &[Vec3], truth: &[Vec3], device: &Device) -> Re
     let n = Normalization::hemisphere(truth)?;
     let p: Vec<Vec3> = prediction.iter().map(|&q| n.apply_point(q)).collect();
     let t: Vec<Vec3> = truth.iter().map(|&q| n.apply_point(q)).collect();
+    let (cd, [fscore_1, fscore_2]) = chamfer_and_fscores(&p, &t, device)?;
+    let emd = emd_exact(&p, &t)?.mean_cost();
+    Ok(PointMetrics { cd, emd, fscore_1, fscore_2 })
+}
+
+/// The metrics of a dense prediction (16384 points, say), where an exact EMD is too slow.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct DenseMetrics {
+    /// As [`PointMetrics::cd`].
+    pub cd: f64,
+    pub fscore_1: f64,
+    pub fscore_2: f64,
+}
+
+/// [`point_metrics`] without the EMD: the clouds may differ in size.
+///
+/// # Errors
+/// Empty or non-finite clouds.
+pub fn dense_metrics(prediction: &[Vec3], truth: &[Vec3], device: &Device) -> Result<DenseMetrics> {
+    if prediction.is_empty() || truth.is_empty() {
+        return Err(Error::shape("dense_metrics", "empty cloud"));
+    }
+    let n = Normalization::hemisphere(truth)?;
+    let p: Vec<Vec3> = prediction.iter().map(|&q| n.apply_point(q)).collect();
+    let t: Vec<Vec3> = truth.iter().map(|&q| n.apply_point(q)).collect();
+    let (cd, [fscore_1, fscore_2]) = chamfer_and_fscores(&p, &t, device)?;
+    Ok(DenseMetrics { cd, fscore_1, fscore_2 })
+}
+
+/// Chamfer and the F-scores at [`FSCORE_FRACTIONS`] of the truth's box diagonal, of two
+/// normalized clouds.
+fn chamfer_and_fscores(p: &[Vec3], t: &[Vec3], device: &Device) -> Result<(f64, [f64; 2])> {
     let tensor =
         |c: &[Vec3]| Tensor::<3>::from_data(TensorData::new(c.as_flattened().to_vec(), [1, c.len(), 3]), device);
-    let (x, y) = (tensor(&p), tensor(&t));
+    let (x, y) = (tensor(p), tensor(t));
     let cd = read_scalar(
         "point_metrics",
         chamfer_distance(x.clone(), y.clone(), &ChamferOptions::default())?.distance.reduced()?,
     )?;
-    let emd = emd_exact(&p, &t)?.mean_cost();
-    let bbox = Aabb::from_points(&t).ok_or_else(|| Error::shape("point_metrics", "empty ground truth"))?;
+    let bbox = Aabb::from_points(t).ok_or_else(|| Error::shape("point_metrics", "empty ground truth"))?;
     let diagonal = bbox.diagonal();
     let mut f = [0.0f64; 2];
     for (out, frac) in f.iter_mut().zip(FSCORE_FRACTIONS) {
         *out = f64::from(fscore(x.clone(), y.clone(), frac * diagonal)?.fscore[0]);
     }
-    Ok(PointMetrics { cd, emd, fscore_1: f[0], fscore_2: f[1] })
+    Ok((cd, f))
 }
 
 #[cfg(test)]
@@ -92,5 +123,11 @@ mod tests {
         let m = point_metrics(&far, &truth, &Device::flex()).unwrap();
         assert_eq!((m.fscore_1, m.fscore_2), (0.0, 0.0));
         assert!(point_metrics(&far[..4], &truth, &Device::flex()).is_err());
+        // Without the EMD, clouds of other sizes are fine. The 4 corners at z = -1 predict
+        // exactly; each of the 4 truth corners at z = 1 is 2 * scale from its nearest: the
+        // truth -> prediction mean is 4 * (2 scale)^2 / 8.
+        let d = dense_metrics(&truth[..4], &truth, &Device::flex()).unwrap();
+        let want = 2.0 * f64::from(scale * scale);
+        assert!((d.cd - want).abs() < 1e-5 * want, "{d:?} vs {want}");
     }
 }

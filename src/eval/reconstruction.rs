@@ -1,6 +1,8 @@
-//! The paper's Table 1 on any dataset: per category and mean, Chamfer, EMD and F-scores of
+//! The paper's tables on any dataset: per category and mean, Chamfer, EMD and F-scores of
 //! Ours (the model deforming a template retrieved by the image), Rtrv (that template undeformed)
-//! and No Rtrv (a model trained with random templates, given a random same-category template).
+//! and No Rtrv (a model trained with random templates, given a random same-category template)
+//! for Table 1; the ablations of Table 2 and the EMD-trained model of Table 3 on the same
+//! retrieved templates; and Ours on the templates' dense samples.
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::sync::Arc;
@@ -9,11 +11,12 @@ use burn::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
 
+use super::dense::{DenseClouds, DenseJob, DenseRow, evaluate_dense, template_lattice};
 use super::metrics::{PointMetrics, point_metrics};
 use crate::Result;
-use crate::data::Category;
 use crate::data::batch::{LoaderConfig, RandomSameCategory, ShapeViewDataset, ShapeViewLoader, TemplateSampler};
-use crate::geometry::vec3s_from_flat;
+use crate::data::{Category, ShapeKey};
+use crate::geometry::{FfdLattice, Vec3, vec3s_from_flat};
 use crate::model::DeformNet;
 use crate::ops::ffd::ffd_displace_grid;
 use crate::ops::host::read_vec;
@@ -29,6 +32,8 @@ pub enum Method {
     Rtrv,
     /// The model trained with random templates, on a random template of the category.
     NoRtrv,
+    /// A model trained with the EMD loss, on Ours' templates (Table 3).
+    EmdTrained,
 }
 
 impl Method {
@@ -37,6 +42,7 @@ impl Method {
             Method::Ours => "Ours",
             Method::Rtrv => "Rtrv",
             Method::NoRtrv => "No Rtrv",
+            Method::EmdTrained => "EMD-trained",
         }
     }
 }
@@ -50,6 +56,8 @@ pub struct EvalModels<'a> {
     pub no_retrieval: Option<&'a DeformNet>,
     /// Other models on the same retrieved templates (the ablations), by name.
     pub variants: Vec<(String, &'a DeformNet)>,
+    /// The model trained with the EMD loss (Table 3), on the same retrieved templates.
+    pub emd_trained: Option<&'a DeformNet>,
     pub embedder: &'a Embedder,
     pub index: &'a RetrievalIndex,
 }
@@ -62,11 +70,13 @@ pub struct EvalOptions {
     pub seed: u64,
     /// Images per category kept for the visual grid.
     pub grid_per_category: usize,
+    /// Ours on the templates' dense samples against the truth's, for the first view round.
+    pub dense: bool,
 }
 
 impl Default for EvalOptions {
     fn default() -> Self {
-        EvalOptions { rounds: 5, batch_size: 16, seed: 0, grid_per_category: 2 }
+        EvalOptions { rounds: 5, batch_size: 16, seed: 0, grid_per_category: 2, dense: true }
     }
 }
 
@@ -101,21 +111,30 @@ pub struct ResultRow {
 pub struct EvalResults {
     pub rows: Vec<ResultRow>,
     pub items: Vec<ItemResult>,
+    /// Ours and Rtrv on the dense samples (empty unless [`EvalOptions::dense`]).
+    pub dense: Vec<DenseRow>,
     /// The first images of each category (first view round), for the visual grid.
     #[serde(skip)]
     pub grid: Vec<GridItem>,
 }
 
-/// One image of the visual grid: the input as a file, its camera, and the three clouds.
+/// One image of the visual grid: the input as a file, its camera, the three clouds, and what
+/// deforms the template's dense samples and mesh the same way (its lattice and offsets).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridItem {
     pub category: Category,
-    pub target: String,
+    pub target: ShapeKey,
+    pub template_key: ShapeKey,
     pub image: std::path::PathBuf,
     pub view: crate::render::ViewParams,
-    pub template: Vec<crate::geometry::Vec3>,
-    pub output: Vec<crate::geometry::Vec3>,
-    pub truth: Vec<crate::geometry::Vec3>,
+    pub template: Vec<Vec3>,
+    pub output: Vec<Vec3>,
+    pub truth: Vec<Vec3>,
+    pub lattice: FfdLattice,
+    /// Control-point displacements, `[l+1, m+1, n+1]` row-major.
+    pub offsets: Vec<Vec3>,
+    /// The template's dense samples, deformed, and the truth's (empty unless [`EvalOptions::dense`]).
+    pub dense: Option<DenseClouds>,
 }
 
 fn grid_items(data: &ShapeViewDataset, predictions: &[Prediction], per_category: usize) -> Result<Vec<GridItem>> {
@@ -126,19 +145,24 @@ fn grid_items(data: &ShapeViewDataset, predictions: &[Prediction], per_category:
         if counts[c] >= per_category {
             continue;
         }
-        let Some(index) = data.keys().position(|k| k.category == p.category && k.id == p.target) else { continue };
+        let Some(index) = data.keys().position(|k| *k == p.target) else { continue };
         let (Some(image), Some(view)) = (data.view_path(index, p.view), data.view_params(index, p.view)) else {
             continue;
         };
         counts[c] += 1;
+        let lattice = template_lattice(data.cache(), &p.template)?;
         out.push(GridItem {
             category: p.category,
             target: p.target.clone(),
+            template_key: p.template.clone(),
             image,
             view,
             template: vec3s_from_flat(&p.undeformed),
             output: vec3s_from_flat(&p.deformed),
             truth: vec3s_from_flat(&p.truth),
+            lattice,
+            offsets: vec3s_from_flat(&p.offsets),
+            dense: None,
         });
     }
     out.sort_by_key(|g| g.category);
@@ -151,12 +175,14 @@ pub type DatasetFactory<'a> = dyn Fn(Box<dyn TemplateSampler>, u64) -> Result<Sh
 /// One image: the template's points moved by the model's offsets, and as they were.
 struct Prediction {
     category: Category,
-    target: String,
+    target: ShapeKey,
     view: usize,
-    template: String,
+    template: ShapeKey,
     deformed: Vec<f32>,
     undeformed: Vec<f32>,
     truth: Vec<f32>,
+    /// `[C * 3]` control-point displacements.
+    offsets: Vec<f32>,
 }
 
 impl Prediction {
@@ -173,27 +199,31 @@ fn predict(model: &DeformNet, data: &Arc<ShapeViewDataset>, batch: usize, device
         let b = b?;
         let n = b.len();
         let offsets = model.forward(b.images, b.template_voxels);
-        let points = ffd_displace_grid(b.template_points.clone(), b.template_basis, offsets)?;
+        let points = ffd_displace_grid(b.template_points.clone(), b.template_basis, offsets.clone())?;
         let points: Vec<f32> = read_vec("evaluate", points)?;
+        let offsets: Vec<f32> = read_vec("evaluate", offsets)?;
         let undeformed: Vec<f32> = read_vec("evaluate", b.template_points)?;
         let truth: Vec<f32> = read_vec("evaluate", b.target_points)?;
-        let (p, t) = (points.len() / n, truth.len() / n);
+        let (p, t, o) = (points.len() / n, truth.len() / n, offsets.len() / n);
         for i in 0..n {
             out.push(Prediction {
                 category: b.targets[i].category,
-                target: b.targets[i].id.clone(),
+                target: b.targets[i].clone(),
                 view: b.views[i],
-                template: b.templates[i].id.clone(),
+                template: b.templates[i].clone(),
                 deformed: points[i * p..(i + 1) * p].to_vec(),
                 undeformed: undeformed[i * p..(i + 1) * p].to_vec(),
                 truth: truth[i * t..(i + 1) * t].to_vec(),
+                offsets: offsets[i * o..(i + 1) * o].to_vec(),
             });
         }
     }
     Ok(out)
 }
 
-/// Runs every method over `options.rounds` views of each test shape and gathers Table 1.
+/// Runs every method over `options.rounds` views of each test shape and gathers the tables
+/// (`table1`; `table2` with variants; `table3` with an EMD-trained model) and, with
+/// [`EvalOptions::dense`], Ours on the dense samples of the first round.
 ///
 /// # Errors
 /// Data that fails to load, or clouds that the metrics refuse (unequal sizes, non-finite).
@@ -206,6 +236,8 @@ pub fn evaluate_reconstruction(
 ) -> Result<EvalResults> {
     let mut predictions: Vec<(Vec<(String, bool)>, Prediction)> = Vec::new();
     let mut grid = Vec::new();
+    let mut first_round = Vec::new();
+    let mut cache = None;
     // (method name, whether it shows the undeformed template) per prediction.
     let name = |m: Method| (m.name().to_string(), m == Method::Rtrv);
     progress.start("predict", options.rounds as u64);
@@ -215,7 +247,8 @@ pub fn evaluate_reconstruction(
         let probe = dataset(random(), seed)?;
         // One retrieval per round: every model of the round deforms the same templates.
         let sampler = RetrievalSampler::for_images(models.index, models.embedder, &probe, 0, seed)?;
-        for (variant, m) in &models.variants {
+        let emd = models.emd_trained.map(|m| (Method::EmdTrained.name().to_string(), m));
+        for (variant, m) in models.variants.iter().map(|(n, m)| (n.clone(), *m)).chain(emd) {
             let p = predict(m, &Arc::new(dataset(Box::new(sampler.clone()), seed)?), options.batch_size, device)?;
             predictions.extend(p.into_iter().map(|p| (vec![(variant.clone(), false)], p)));
         }
@@ -223,6 +256,15 @@ pub fn evaluate_reconstruction(
         let ours = predict(models.model, &retrieved, options.batch_size, device)?;
         if r == 0 {
             grid = grid_items(&retrieved, &ours, options.grid_per_category)?;
+            first_round = ours
+                .iter()
+                .map(|p| DenseJob {
+                    target: p.target.clone(),
+                    template: p.template.clone(),
+                    offsets: p.offsets.clone(),
+                })
+                .collect();
+            cache = Some(retrieved.cache().clone());
         }
         predictions.extend(ours.into_iter().map(|p| (vec![name(Method::Ours), name(Method::Rtrv)], p)));
         if let Some(m) = models.no_retrieval {
@@ -245,9 +287,9 @@ pub fn evaluate_reconstruction(
             Ok(ItemResult {
                 method: method.clone(),
                 category: p.category.name(),
-                target: p.target.clone(),
+                target: p.target.id.clone(),
                 view: p.view,
-                template: p.template.clone(),
+                template: p.template.id.clone(),
                 metrics,
             })
         })
@@ -259,7 +301,19 @@ pub fn evaluate_reconstruction(
     if ablation.len() > 1 {
         rows.extend(table_rows("table2", &items, &ablation));
     }
-    Ok(EvalResults { rows, items, grid })
+    if models.emd_trained.is_some() {
+        rows.extend(table_rows("table3", &items, &[Method::Ours.name(), Method::EmdTrained.name()]));
+    }
+    let mut dense = Vec::new();
+    if let (true, Some(cache)) = (options.dense, cache) {
+        let keep: Vec<(ShapeKey, ShapeKey)> = grid.iter().map(|g| (g.target.clone(), g.template_key.clone())).collect();
+        let (rows, clouds) = evaluate_dense(&first_round, &keep, &cache, device, progress)?;
+        dense = rows;
+        for g in &mut grid {
+            g.dense = clouds.get(&(g.target.clone(), g.template_key.clone())).cloned();
+        }
+    }
+    Ok(EvalResults { rows, items, dense, grid })
 }
 
 /// `(x, y)` CD pairs over the images that both methods reconstructed.

@@ -1,0 +1,126 @@
+//! `deformnet eval` end to end on a tiny dataset and tiny runs: every table and figure file is
+//! written, the figures are drawn (not blank), and results.json parses and agrees with the
+//! Markdown.
+
+use std::path::Path;
+use std::process::Command;
+
+fn deformnet(args: &[&str]) {
+    let out = Command::new(env!("CARGO_BIN_EXE_deformnet"))
+        .args(args)
+        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "deformnet {}: {}\n{}",
+        args.join(" "),
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+fn path(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Pixels that are not white, and the number of distinct colours.
+fn drawn(png: &Path) -> (usize, usize) {
+    let img = image::open(png).unwrap_or_else(|e| panic!("{}: {e}", png.display())).to_rgb8();
+    let painted = img.pixels().filter(|p| p.0 != [255, 255, 255]).count();
+    let colours: std::collections::HashSet<[u8; 3]> = img.pixels().map(|p| p.0).collect();
+    (painted, colours.len())
+}
+
+#[test]
+fn eval_writes_every_table_and_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let (synth, cache, retrieval, out) = (d.join("synth"), d.join("cache"), d.join("retrieval"), d.join("report"));
+    let data = ["--synthetic", path(&synth)];
+    deformnet(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
+    deformnet(
+        &[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]].concat(),
+    );
+    deformnet(
+        &[
+            &["train-retrieval"][..],
+            &data,
+            &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
+        ]
+        .concat(),
+    );
+    deformnet(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
+    let train = |name: &str, extra: &[&str]| {
+        let run = d.join(name);
+        let common =
+            ["--cache", path(&cache), "--steps", "2", "--batch", "2", "--validate-every", "1", "--out", path(&run)];
+        deformnet(&[&["train"][..], &data, &common, extra].concat());
+        run
+    };
+    let main = train("main", &["--retrieval", path(&retrieval)]);
+    let nortrv = train("nortrv", &["--no-retrieval"]);
+    let emd = train("emd", &["--retrieval", path(&retrieval), "--loss", "emd"]);
+    let variant = format!("no skips={}", path(&main));
+    deformnet(
+        &[
+            &["eval", "--checkpoint", path(&main), "--no-retrieval-checkpoint", path(&nortrv)][..],
+            &["--emd-checkpoint", path(&emd), "--variant", &variant],
+            &data,
+            &["--cache", path(&cache), "--views", "1", "--out", path(&out)],
+        ]
+        .concat(),
+    );
+
+    for (png, (w, h)) in [
+        ("sensitivity.png", (560, 560)),
+        ("training_curves.png", (720, 400)),
+        ("visual_grid.png", (4 * 192, 0)),
+        ("dense_output.png", (4 * 256, 0)),
+        ("mesh_output.png", (4 * 192, 0)),
+    ] {
+        let p = out.join(png);
+        let (iw, ih) = image::image_dimensions(&p).unwrap_or_else(|e| panic!("{png}: {e}"));
+        assert_eq!(iw, w, "{png} width");
+        assert!(if h > 0 { ih == h } else { ih > 0 && ih % (w / 4) == 0 }, "{png}: {iw}x{ih}");
+        let (painted, colours) = drawn(&p);
+        assert!(painted > 2000 && colours > 8, "{png}: {painted} painted pixels, {colours} colours");
+    }
+    let meshes: Vec<_> = std::fs::read_dir(out.join("meshes")).unwrap().flatten().collect();
+    assert!(!meshes.is_empty(), "no deformed meshes written");
+    for m in &meshes {
+        let mesh = deformnet::io::read_obj(m.path()).unwrap();
+        assert!(!mesh.triangles().is_empty(), "{}", m.path().display());
+    }
+
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let rows = json["rows"].as_array().unwrap();
+    for (table, methods) in [
+        ("table1", &["Ours", "Rtrv", "No Rtrv"][..]),
+        ("table2", &["Ours", "no skips"]),
+        ("table3", &["Ours", "EMD-trained"]),
+    ] {
+        for m in methods {
+            let row = rows
+                .iter()
+                .find(|r| r["table"] == table && r["method"] == *m && r["category"] == "mean")
+                .unwrap_or_else(|| panic!("no mean row of {m} in {table}"));
+            for field in ["cd", "emd", "fscore_1", "fscore_2"] {
+                let v = row[field].as_f64().unwrap_or_else(|| panic!("{table} {m} {field}: {}", row[field]));
+                assert!(v.is_finite() && v >= 0.0, "{table} {m} {field} = {v}");
+            }
+            assert!(row["n_shapes"].as_u64().unwrap() > 0);
+            let (cd, emd) = (row["cd"].as_f64().unwrap(), row["emd"].as_f64().unwrap());
+            assert!(report.contains(&format!("{cd:.4}")) && report.contains(&format!("{emd:.4}")), "{table} {m} mean");
+        }
+    }
+    for heading in ["## Table 1", "## Table 2", "## Table 3", "## Dense output"] {
+        assert!(report.contains(heading), "report.md lacks {heading}");
+    }
+    let dense = json["dense"].as_array().unwrap();
+    let mean = dense.iter().find(|r| r["category"] == "mean").expect("a dense mean row");
+    assert_eq!(mean["points"], 1024);
+    assert!(report.contains(&format!("{:.4}", mean["ours"]["cd"].as_f64().unwrap())));
+}
