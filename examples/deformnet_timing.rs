@@ -55,6 +55,21 @@ fn main() -> deformnet::Result<()> {
         let _ = net.trunk.forward(images.clone()).sum().backward();
     });
 
+    timing::time_case("  of which voxel encoder, batch 16, fwd + bwd", 1, 8, 20.0, || {
+        let levels = net.voxels.forward(voxels.clone());
+        let _ = levels.last.sum().backward();
+    });
+    let levels = net.voxels.forward(voxels.clone());
+    let z = Tensor::<2>::random([batch, net.image_fc.weight.dims()[1]], Distribution::Normal(0.0, 1.0), &device);
+    timing::time_case("  of which decoder + head, batch 16, fwd + bwd", 1, 8, 20.0, || {
+        let fused = deformnet::model::fuse_tiled(levels.last.clone().detach(), z.clone());
+        let skips: Vec<Tensor<5>> = levels.skips.iter().map(|t| t.clone().detach()).collect();
+        let _ = net.head.forward(net.decoder.forward(fused, &skips)).sum().backward();
+    });
+    timing::time_case("  forward only, batch 16 (autodiff graph, no backward)", 1, 8, 20.0, || {
+        drop(net.forward(images.clone(), voxels.clone()).into_data());
+    });
+
     let plain = net.valid();
     let dense = clouds(1, 16384, 2);
     let dense_basis = FfdBasis::from_template(&dense[0], [3, 3, 3], &Device::flex())?;
