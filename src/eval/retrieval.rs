@@ -12,8 +12,8 @@ use crate::geometry::{Normalization, NormalizationKind, SurfaceNormals, sample_s
 use crate::ops::chamfer::{ChamferOptions, chamfer_distance};
 use crate::progress::Progress;
 use crate::retrieval::{
-    Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler, ViewSelection, ViewSet, render_other_look,
-    split_view_recall,
+    Embedder, OtherLookBackdrop, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler, ViewSelection, ViewSet,
+    render_other_look_on, split_view_recall,
 };
 use crate::{Error, Result};
 
@@ -44,6 +44,10 @@ pub struct RetrievalReport {
     pub other_look_views: usize,
     pub other_look_accuracy_top1: f32,
     pub other_look_accuracy_majority5: f32,
+    /// Top-1 category accuracy on the same other-look views with every backdrop a checker, then
+    /// with every backdrop a gradient (the rest of each look unchanged).
+    pub other_look_checker_top1: f32,
+    pub other_look_gradient_top1: f32,
     /// Mean Chamfer (hemisphere normalization of the test shape) to the template drawn by
     /// [`RetrievalSampler`] from the top 5 of the same category, queried with view 0.
     pub chamfer_retrieved: f32,
@@ -87,23 +91,34 @@ pub fn evaluate_retrieval(
     progress.start("embed test", views.len() as u64);
     let mut clean = Vec::new();
     let mut other = Vec::new();
+    let families = [OtherLookBackdrop::Checker, OtherLookBackdrop::Gradient];
+    let mut by_family: [Vec<(ShapeKey, Vec<f32>)>; 2] = [Vec::new(), Vec::new()];
     for (i, key) in views.shapes().iter().enumerate() {
         clean.push((key.clone(), embedder.embed_rgba(views.views(i))?));
         let r = record(key).ok_or_else(|| Error::InvalidArgument(format!("{key} has no record")))?;
         let rendered = r.renderings.as_ref().map(|s| s.views().to_vec()).unwrap_or_default();
         let mesh = r.read_mesh()?;
-        let looks: Vec<image::RgbaImage> = rendered
-            .iter()
-            .take(options.look_views)
-            .enumerate()
-            .map(|(v, view)| render_other_look(&mesh, view, derive_seed(&[options.seed, key.stable_hash(), v as u64])))
-            .collect::<Result<_>>()?;
-        other.push((key.clone(), embedder.embed_rgba(&looks)?));
+        let render = |family: Option<OtherLookBackdrop>| -> Result<Vec<image::RgbaImage>> {
+            rendered
+                .iter()
+                .take(options.look_views)
+                .enumerate()
+                .map(|(v, view)| {
+                    render_other_look_on(&mesh, view, derive_seed(&[options.seed, key.stable_hash(), v as u64]), family)
+                })
+                .collect()
+        };
+        other.push((key.clone(), embedder.embed_rgba(&render(None)?)?));
+        for (out, family) in by_family.iter_mut().zip(families) {
+            out.push((key.clone(), embedder.embed_rgba(&render(Some(family))?)?));
+        }
         progress.advance(1);
     }
     progress.finish();
     let [category_accuracy_top1, category_accuracy_majority5] = accuracy(index, &clean)?;
     let [other_look_accuracy_top1, other_look_accuracy_majority5] = accuracy(index, &other)?;
+    let [other_look_checker_top1, _] = accuracy(index, &by_family[0])?;
+    let [other_look_gradient_top1, _] = accuracy(index, &by_family[1])?;
     let self_recall = split_view_recall(index.config(), &clean, &[1, 5])?;
 
     // Templates: retrieved (first view's embedding) and random, both same category, train pool.
@@ -156,6 +171,8 @@ pub fn evaluate_retrieval(
         other_look_views: other.iter().map(|(_, e)| e.len() / dim).sum(),
         other_look_accuracy_top1,
         other_look_accuracy_majority5,
+        other_look_checker_top1,
+        other_look_gradient_top1,
         chamfer_retrieved,
         chamfer_random,
         chamfer_ratio: chamfer_retrieved / chamfer_random,
