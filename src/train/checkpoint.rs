@@ -1,7 +1,8 @@
 //! Checkpoints of a training run: model, optimizer, learning-rate schedule and loop state.
 //!
 //! A checkpoint is a folder `RUN/checkpoints/step-NNNNNNNN/` holding `model.bpk` (burnpack),
-//! `optimizer.bpk`, `scheduler.bpk` and `state.json`. It is written into a hidden folder and
+//! `optimizer.bpk`, `scheduler.bpk` (for loops whose rate comes from a burn scheduler) and
+//! `state.json`. It is written into a hidden folder and
 //! renamed into place, so a crash never leaves a half-written checkpoint under a real name;
 //! `state.json` is written last and read first, so a folder without it is never trusted.
 //!
@@ -82,7 +83,8 @@ pub struct CheckpointStore {
 pub struct Restored<M> {
     pub model: M,
     pub optimizer: ModuleOptimizer,
-    pub scheduler: ModuleLrScheduler,
+    /// Restored when one was given to load into.
+    pub scheduler: Option<ModuleLrScheduler>,
     pub state: LoopState,
     pub path: PathBuf,
 }
@@ -106,12 +108,13 @@ impl CheckpointStore {
     }
 
     /// Writes a checkpoint for `state.step`, replacing one of the same step, then prunes all but
-    /// the newest `keep_last` and the best.
+    /// the newest `keep_last` and the best. `scheduler`: `None` for a loop that computes its
+    /// rate from the step itself.
     pub fn save<M: Module>(
         &self,
         model: &M,
         optimizer: &ModuleOptimizer,
-        scheduler: &ModuleLrScheduler,
+        scheduler: Option<&ModuleLrScheduler>,
         state: &LoopState,
     ) -> Result<PathBuf> {
         std::fs::create_dir_all(&self.dir).map_err(|e| Error::io(&self.dir, e))?;
@@ -123,7 +126,9 @@ impl CheckpointStore {
         // merges them only there, so a record of the training module would store stale ones.
         model.valid().save_file(p.join(MODEL_FILE)).map_err(|e| record_error(MODEL_FILE, e))?;
         optimizer.save(p.join(OPTIMIZER_FILE)).map_err(|e| record_error(OPTIMIZER_FILE, e))?;
-        scheduler.to_record().save(p.join(SCHEDULER_FILE)).map_err(|e| record_error(SCHEDULER_FILE, e))?;
+        if let Some(scheduler) = scheduler {
+            scheduler.to_record().save(p.join(SCHEDULER_FILE)).map_err(|e| record_error(SCHEDULER_FILE, e))?;
+        }
         let json = serde_json::to_vec_pretty(state)
             .map_err(|e| Error::InvalidArgument(format!("cannot serialize the loop state: {e}")))?;
         crate::io::write_atomic_bytes(p.join(STATE_FILE), &json)?;
@@ -154,14 +159,15 @@ impl CheckpointStore {
         Ok(steps)
     }
 
-    /// Loads the checkpoint at `step` into freshly initialised `model`, `optimizer` and `scheduler`
-    /// (built from the run's own config: a checkpoint of another architecture fails to load).
+    /// Loads the checkpoint at `step` into freshly initialised `model`, `optimizer` and, when
+    /// given, `scheduler` (built from the run's own config: a checkpoint of another architecture
+    /// fails to load).
     pub fn load<M: Module>(
         &self,
         step: u64,
         model: M,
         optimizer: ModuleOptimizer,
-        scheduler: ModuleLrScheduler,
+        scheduler: Option<ModuleLrScheduler>,
     ) -> Result<Restored<M>> {
         let path = self.path_of(step);
         let state_path = path.join(STATE_FILE);
@@ -179,9 +185,13 @@ impl CheckpointStore {
         let optimizer = optimizer
             .load(file(OPTIMIZER_FILE))
             .map_err(|e| Error::format(file(OPTIMIZER_FILE), format!("cannot load the optimizer state: {e}")))?;
-        let record = LrSchedulerRecord::load(file(SCHEDULER_FILE))
-            .map_err(|e| Error::format(file(SCHEDULER_FILE), format!("cannot load the schedule: {e}")))?;
-        let scheduler = scheduler.load_record(record);
+        let scheduler = scheduler
+            .map(|s| {
+                let record = LrSchedulerRecord::load(file(SCHEDULER_FILE))
+                    .map_err(|e| Error::format(file(SCHEDULER_FILE), format!("cannot load the schedule: {e}")))?;
+                Ok::<_, Error>(s.load_record(record))
+            })
+            .transpose()?;
         Ok(Restored { model, optimizer, scheduler, state, path })
     }
 
@@ -217,7 +227,7 @@ impl CheckpointStore {
         &self,
         model: M,
         optimizer: ModuleOptimizer,
-        scheduler: ModuleLrScheduler,
+        scheduler: Option<ModuleLrScheduler>,
         progress: &dyn Progress,
     ) -> Result<Option<Restored<M>>> {
         let steps = self.steps()?;

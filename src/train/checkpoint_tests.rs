@@ -66,19 +66,19 @@ fn resume_continues_exactly() {
     for step in 1..=12 {
         model = train_step(model, &mut optimizer, &mut scheduler, &mut rng, &device);
         if step == 6 {
-            store.save(&model, &optimizer, &scheduler, &state(6, &rng, None)).unwrap();
+            store.save(&model, &optimizer, Some(&scheduler), &state(6, &rng, None)).unwrap();
         }
     }
     let straight = weights(&model);
 
     // A new "process": other initial weights, fresh optimizer and schedule, then the checkpoint.
     let restored = store
-        .load_latest(tiny(3, 77, &device), fresh_optimizer(), fresh_scheduler(), &crate::progress::NoProgress)
+        .load_latest(tiny(3, 77, &device), fresh_optimizer(), Some(fresh_scheduler()), &crate::progress::NoProgress)
         .unwrap()
         .expect("a checkpoint");
     assert_eq!(restored.state.step, 6);
     assert_eq!(restored.state.data_position, 48);
-    let (mut model, mut optimizer, mut scheduler) = (restored.model, restored.optimizer, restored.scheduler);
+    let (mut model, mut optimizer, mut scheduler) = (restored.model, restored.optimizer, restored.scheduler.unwrap());
     let mut rng = restored.state.rng.restore();
     for _ in 7..=12 {
         model = train_step(model, &mut optimizer, &mut scheduler, &mut rng, &device);
@@ -86,8 +86,8 @@ fn resume_continues_exactly() {
     assert_eq!(weights(&model), straight, "resumed weights differ from the straight run");
 
     // Without the optimizer state the same six steps end elsewhere: the test can tell.
-    let restored = store.load(6, tiny(3, 77, &device), fresh_optimizer(), fresh_scheduler()).unwrap();
-    let (mut model, mut scheduler) = (restored.model, restored.scheduler);
+    let restored = store.load(6, tiny(3, 77, &device), fresh_optimizer(), Some(fresh_scheduler())).unwrap();
+    let (mut model, mut scheduler) = (restored.model, restored.scheduler.unwrap());
     let (mut optimizer, mut rng) = (fresh_optimizer(), restored.state.rng.restore());
     for _ in 7..=12 {
         model = train_step(model, &mut optimizer, &mut scheduler, &mut rng, &device);
@@ -111,7 +111,7 @@ fn damaged_newest_checkpoint_falls_back_to_the_previous() {
     for step in 1..=4 {
         model = train_step(model, &mut optimizer, &mut scheduler, &mut rng, &device);
         if step % 2 == 0 {
-            store.save(&model, &optimizer, &scheduler, &state(step, &rng, None)).unwrap();
+            store.save(&model, &optimizer, Some(&scheduler), &state(step, &rng, None)).unwrap();
         }
     }
     let newest = store.path_of(4).join(MODEL_FILE);
@@ -119,7 +119,8 @@ fn damaged_newest_checkpoint_falls_back_to_the_previous() {
     std::fs::write(&newest, &bytes[..bytes.len() / 2]).unwrap();
 
     let warnings = Warnings(Default::default());
-    let r = store.load_latest(tiny(3, 5, &device), fresh_optimizer(), fresh_scheduler(), &warnings).unwrap().unwrap();
+    let r =
+        store.load_latest(tiny(3, 5, &device), fresh_optimizer(), Some(fresh_scheduler()), &warnings).unwrap().unwrap();
     assert_eq!(r.state.step, 2);
     let w = warnings.0.lock().unwrap();
     assert_eq!(w.len(), 1);
@@ -127,12 +128,12 @@ fn damaged_newest_checkpoint_falls_back_to_the_previous() {
     drop(w);
 
     // A model of another shape does not load either, and the error names the file.
-    let e = store.load(2, tiny(4, 5, &device), fresh_optimizer(), fresh_scheduler()).err().expect("an error");
+    let e = store.load(2, tiny(4, 5, &device), fresh_optimizer(), Some(fresh_scheduler())).err().expect("an error");
     assert!(e.to_string().contains("model.bpk"), "{e}");
 
     // When nothing loads, the error says why.
     std::fs::write(store.path_of(2).join(MODEL_FILE), b"garbage").unwrap();
-    let e = store.load_latest(tiny(3, 5, &device), fresh_optimizer(), fresh_scheduler(), &warnings).err();
+    let e = store.load_latest(tiny(3, 5, &device), fresh_optimizer(), Some(fresh_scheduler()), &warnings).err();
     assert!(e.expect("an error").to_string().contains("model.bpk"));
 }
 
@@ -145,11 +146,11 @@ fn pruning_keeps_the_newest_and_the_best() {
     let rng = ChaCha8Rng::seed_from_u64(0);
     let best = Some(BestMetric { step: 1, value: 0.25 });
     for step in 1..=5 {
-        store.save(&model, &optimizer, &scheduler, &state(step, &rng, best)).unwrap();
+        store.save(&model, &optimizer, Some(&scheduler), &state(step, &rng, best)).unwrap();
     }
     assert_eq!(store.steps().unwrap(), [1, 4, 5]);
     // Re-saving a step replaces it; no partial folder is left behind.
-    store.save(&model, &optimizer, &scheduler, &state(5, &rng, best)).unwrap();
+    store.save(&model, &optimizer, Some(&scheduler), &state(5, &rng, best)).unwrap();
     let names: Vec<String> = std::fs::read_dir(store.dir())
         .unwrap()
         .flatten()

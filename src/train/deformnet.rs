@@ -348,10 +348,11 @@ pub fn train_deformnet(
             (fresh.0, fresh.1, fresh.2, state)
         }
         Start::Resume => {
-            let r = store.load_latest(fresh.0, fresh.1, fresh.2, progress)?.ok_or_else(|| {
+            let r = store.load_latest(fresh.0, fresh.1, Some(fresh.2), progress)?.ok_or_else(|| {
                 Error::InvalidArgument(format!("{} has no checkpoint to resume from", store.dir().display()))
             })?;
-            (r.model, r.optimizer, r.scheduler, r.state)
+            let scheduler = r.scheduler.ok_or_else(|| Error::InvalidArgument("no schedule restored".into()))?;
+            (r.model, r.optimizer, scheduler, r.state)
         }
     };
     let metrics = MetricsLog::open(run, state.step)?;
@@ -436,7 +437,7 @@ pub fn train_deformnet(
             let checkpoint_now = (config.checkpoint_every > 0 && state.step % config.checkpoint_every as u64 == 0)
                 || (validate_now && data.validation.is_some());
             if checkpoint_now || done {
-                store.save(&model, &optimizer, &scheduler, &state)?;
+                store.save(&model, &optimizer, Some(&scheduler), &state)?;
                 last_saved = state.step;
             }
             if done {
@@ -445,7 +446,7 @@ pub fn train_deformnet(
         }
     }
     if last_saved != state.step {
-        store.save(&model, &optimizer, &scheduler, &state)?;
+        store.save(&model, &optimizer, Some(&scheduler), &state)?;
     }
     progress.finish();
     report.step = state.step;

@@ -2,8 +2,11 @@
 //! Adam with a cosine schedule, periodic recall on held-out views, atomic checkpoints and
 //! exact resume (every step's randomness derives from `(seed, step)`).
 //!
-//! A run folder holds `embedding.json` and `embedding.bpk` (the network, see
-//! [`Embedder::load`]), `optimizer.bpk` and `train_state.json` (written last).
+//! A run folder holds `checkpoints/` (a [`CheckpointStore`]: weights and optimizer of one step
+//! in one folder renamed into place, what `--resume` reads), `embedding.json` and
+//! `embedding.bpk` (the newest network, what [`Embedder::load`] reads) and `train_state.json`
+//! (the config and the recall curve, written last). Runs written before `checkpoints/` existed
+//! resume from their top-level `embedding.bpk` and `optimizer.bpk`.
 
 use std::path::Path;
 
@@ -24,9 +27,13 @@ use crate::retrieval::{Embedder, MetricLoss, ViewSet, image_config, split_view_r
 use crate::{Error, Result};
 
 pub use super::session::{Session, Start};
+use super::{CheckpointStore, LoopState, RngState};
 
 pub const TRAIN_STATE_FILE: &str = "train_state.json";
+/// The optimizer of runs written before `checkpoints/` existed.
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
+/// Checkpoints kept (the newest ones; a damaged newest one falls back to the one before).
+const KEEP_CHECKPOINTS: usize = 2;
 
 /// Everything a run depends on (saved in the run's state).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -141,19 +148,39 @@ pub fn train_retrieval(
             }
             state.config.steps = config.steps;
             state.config.validate(train)?;
-            let weights = run.join(crate::retrieval::EMBEDDING_WEIGHTS_FILE);
-            let net = state
-                .config
-                .net
-                .init(&ad)
-                .try_load_file(&weights)
-                .map_err(|e| Error::format(&weights, format!("cannot load: {e}")))?;
-            let optim_path = run.join(OPTIMIZER_FILE);
-            let optim = AdamConfig::new()
-                .init()
-                .load(&optim_path)
-                .map_err(|e| Error::format(&optim_path, format!("cannot load: {e}")))?;
-            (state, net, optim)
+            let store = CheckpointStore::new(run, KEEP_CHECKPOINTS)?;
+            let fresh = state.config.net.init(&ad);
+            if let Some(r) = store.load_latest(fresh, AdamConfig::new().init(), None, progress)? {
+                // The checkpoint decides where the run stands; the report may be older (a stop
+                // between the writes) or name a checkpoint that was unusable: then the run's
+                // network and report are rewritten to match the checkpoint.
+                let reported = state.step;
+                state.step = r.state.step as usize;
+                state.recalls.retain(|p| p.step <= state.step);
+                if reported != state.step {
+                    progress.warn(&format!(
+                        "{} says step {reported}, the newest usable checkpoint is step {}: continuing from it",
+                        state_path.display(),
+                        state.step
+                    ));
+                    checkpoint(&r.model, &r.optimizer, &state, run)?;
+                }
+                (state, r.model, r.optimizer)
+            } else {
+                let weights = run.join(crate::retrieval::EMBEDDING_WEIGHTS_FILE);
+                let net = state
+                    .config
+                    .net
+                    .init(&ad)
+                    .try_load_file(&weights)
+                    .map_err(|e| Error::format(&weights, format!("cannot load: {e}")))?;
+                let optim_path = run.join(OPTIMIZER_FILE);
+                let optim = AdamConfig::new()
+                    .init()
+                    .load(&optim_path)
+                    .map_err(|e| Error::format(&optim_path, format!("cannot load: {e}")))?;
+                (state, net, optim)
+            }
         }
     };
     let config = state.config.clone();
@@ -239,15 +266,20 @@ pub fn heldout_recall(embedder: &Embedder, views: &ViewSet, config: &EmbeddingNe
     Ok([r[0], r[1]])
 }
 
+/// The resumable checkpoint first (weights and optimizer of one step, renamed into place as
+/// one folder), then the run's current network for [`Embedder::load`], then the report.
 fn checkpoint(net: &EmbeddingNet, optim: &burn::optim::ModuleOptimizer, state: &TrainState, run: &Path) -> Result<()> {
+    // The loop draws its randomness from (seed, step): the generator recorded is not used.
+    let loop_state = LoopState {
+        step: state.step as u64,
+        rng: RngState::capture(&ChaCha8Rng::seed_from_u64(state.config.seed)),
+        data_position: 0,
+        best: None,
+    };
+    CheckpointStore::new(run, KEEP_CHECKPOINTS)?.save(net, optim, None, &loop_state)?;
     Embedder::save_net(net, &state.config.net, run)?;
-    let path = run.join(OPTIMIZER_FILE);
-    let tmp = run.join(format!(".tmp-{OPTIMIZER_FILE}"));
-    optim.save(&tmp).map_err(|e| Error::format(&tmp, format!("cannot write: {e}")))?;
-    std::fs::rename(&tmp, &path).map_err(|e| Error::io(&path, e))?;
     let text = serde_json::to_string_pretty(state)
         .map_err(|e| Error::InvalidArgument(format!("cannot serialize the training state: {e}")))?;
-    // Last, so a state on disk always describes complete weights.
     crate::io::write_atomic_bytes(run.join(TRAIN_STATE_FILE), text.as_bytes())
 }
 

@@ -72,34 +72,58 @@ fn a_few_hundred_steps_raise_recall_well_above_chance() {
     assert_eq!(again[0], after.recall_at_1);
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let target = to.join(e.file_name());
+        if e.file_type().unwrap().is_dir() {
+            copy_dir(&e.path(), &target)
+        } else {
+            std::fs::copy(e.path(), target).map(|_| ()).unwrap()
+        }
+    }
+}
+
 #[test]
 fn resume_continues_exactly() {
-    // Both runs share one start (the step-2 checkpoint, so the initialization is the same): A
-    // then runs steps 2-3 in memory, B stops after step 2, reloads weights and optimizer, runs 3.
+    // All runs share one start (the step-2 checkpoint, so the initialization is the same): A
+    // then runs steps 2-3 in memory; B stops after step 2, reloads, runs 3; C resumes from the
+    // layout of runs written before checkpoints/ (top-level weights and optimizer); D holds a
+    // step-4 checkpoint beside the step-2 report, as a stop between the two writes leaves it.
     let train = tiny_views(1, 3, 32);
     let device = Device::flex();
     let mut cfg = tiny_config(4);
     cfg.shapes_per_batch = 4;
     let a = tempfile::tempdir().unwrap();
-    let b = tempfile::tempdir().unwrap();
     let run = |dir: &Path, start, max_steps| {
         let session = Session { start, max_steps, max_seconds: None };
         train_retrieval(&train, None, &cfg, dir, session, &device, &NoProgress)
     };
     assert_eq!(run(a.path(), Start::Fresh, Some(2)).unwrap().step, 2);
     assert!(run(a.path(), Start::Fresh, None).is_err(), "a fresh start must not overwrite a run");
-    for f in [
-        TRAIN_STATE_FILE,
-        OPTIMIZER_FILE,
-        crate::retrieval::EMBEDDING_WEIGHTS_FILE,
-        crate::retrieval::EMBEDDING_CONFIG_FILE,
-    ] {
-        std::fs::copy(a.path().join(f), b.path().join(f)).unwrap();
+    let top = [TRAIN_STATE_FILE, crate::retrieval::EMBEDDING_WEIGHTS_FILE, crate::retrieval::EMBEDDING_CONFIG_FILE];
+    let (b, c, d) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    for dir in [&b, &c, &d] {
+        for f in top {
+            std::fs::copy(a.path().join(f), dir.path().join(f)).unwrap();
+        }
     }
+    copy_dir(&a.path().join("checkpoints"), &b.path().join("checkpoints"));
+    copy_dir(&a.path().join("checkpoints"), &d.path().join("checkpoints"));
+    let step2 = a.path().join("checkpoints").join("step-00000002");
+    std::fs::copy(step2.join("optimizer.bpk"), c.path().join(OPTIMIZER_FILE)).unwrap();
+
     let sa = run(a.path(), Start::Resume, None).unwrap();
     assert_eq!(run(b.path(), Start::Resume, Some(1)).unwrap().step, 3);
     let sb = run(b.path(), Start::Resume, None).unwrap();
-    assert_eq!((sa.step, sb.step), (4, 4));
+    let sc = run(c.path(), Start::Resume, None).unwrap();
+    assert_eq!((sa.step, sb.step, sc.step), (4, 4, 4));
+    copy_dir(&a.path().join("checkpoints").join("step-00000004"), &d.path().join("checkpoints").join("step-00000004"));
+    let sd = run(d.path(), Start::Resume, None).unwrap();
+    assert_eq!(sd.step, 4, "the checkpoint, not the older report, says where the run stands");
     let embed = |dir: &Path| Embedder::load(dir, &device).unwrap().embed_rgba(train.views(0)).unwrap();
     assert_eq!(embed(a.path()), embed(b.path()));
+    assert_eq!(embed(a.path()), embed(c.path()));
+    assert_eq!(embed(a.path()), embed(d.path()), "the run's network was rewritten from the step-4 checkpoint");
+    assert_eq!(read_state(&d.path().join(TRAIN_STATE_FILE)).unwrap().step, 4);
 }
