@@ -130,4 +130,37 @@ mod tests {
         let want = 2.0 * f64::from(scale * scale);
         assert!((d.cd - want).abs() < 1e-5 * want, "{d:?} vs {want}");
     }
+
+    /// The metrics of independent reference pairs (`tests/refdata`): EMD against SciPy's
+    /// optimal assignment of `emd_1024_*`, Chamfer against the float64 value of
+    /// `chamfer_16384_*`. The hemisphere normalization is a similarity (scale `s`, then a
+    /// shift), so the normalized EMD is `s` times the reference and the Chamfer `s^2` times it.
+    #[test]
+    fn refdata_pairs_give_the_reference_values_scaled_by_the_normalization() {
+        let points = |name: &str| {
+            let npy = crate::io::read_npy_f32(crate::testing::refdata(name)).unwrap();
+            crate::geometry::vec3s_from_flat(&npy.data)
+        };
+        let (x, y) = (points("emd_1024_x.npy"), points("emd_1024_y.npy"));
+        let assignment = crate::io::read_npy_i64(crate::testing::refdata("emd_1024_assignment.npy")).unwrap().data;
+        let cost: f64 = x
+            .iter()
+            .zip(&assignment)
+            .map(|(p, &j)| {
+                let q = y[j as usize];
+                (0..3).map(|k| (f64::from(p[k]) - f64::from(q[k])).powi(2)).sum::<f64>().sqrt()
+            })
+            .sum();
+        let s = f64::from(Normalization::hemisphere(&y).unwrap().scale);
+        let m = point_metrics(&x, &y, &Device::flex()).unwrap();
+        let want = s * cost / 1024.0;
+        assert!((m.emd - want).abs() < 1e-5 * want, "EMD {} vs {want}", m.emd);
+
+        let (x, y) = (points("chamfer_16384_x.npy"), points("chamfer_16384_y.npy"));
+        let reference = crate::io::read_npy_f64(crate::testing::refdata("chamfer_16384_cd_ref.npy")).unwrap().data[0];
+        let s = f64::from(Normalization::hemisphere(&y).unwrap().scale);
+        let d = dense_metrics(&x, &y, &Device::flex()).unwrap();
+        let want = s * s * reference;
+        assert!((d.cd - want).abs() < 1e-4 * want, "CD {} vs {want}", d.cd);
+    }
 }
