@@ -85,6 +85,20 @@ fn eval_writes_every_table_and_figure() {
         assert!(if h > 0 { ih == h } else { ih > 0 && ih % (w / 4) == 0 }, "{png}: {iw}x{ih}");
         let (painted, colours) = drawn(&p);
         assert!(painted > 2000 && colours > 8, "{png}: {painted} painted pixels, {colours} colours");
+        if h == 0 {
+            // A grid: in every row, each panel (input, template, output, truth) is drawn.
+            let img = image::open(&p).unwrap().to_rgb8();
+            let cell = w / 4;
+            for row in 0..ih / cell {
+                for panel in 0..4 {
+                    let inked = (0..cell)
+                        .flat_map(|y| (0..cell).map(move |x| (x, y)))
+                        .filter(|&(x, y)| img.get_pixel(panel * cell + x, row * cell + y).0 != [255, 255, 255])
+                        .count();
+                    assert!(inked > 100, "{png}: row {row}, panel {panel} has {inked} drawn pixels");
+                }
+            }
+        }
     }
     let meshes: Vec<_> = std::fs::read_dir(out.join("meshes")).unwrap().flatten().collect();
     assert!(!meshes.is_empty(), "no deformed meshes written");
@@ -113,7 +127,15 @@ fn eval_writes_every_table_and_figure() {
             }
             assert!(row["n_shapes"].as_u64().unwrap() > 0);
             let (cd, emd) = (row["cd"].as_f64().unwrap(), row["emd"].as_f64().unwrap());
-            assert!(report.contains(&format!("{cd:.4}")) && report.contains(&format!("{emd:.4}")), "{table} {m} mean");
+            // The table's own section, its "mean" row: CD and EMD of each method, in order.
+            let heading = format!("## Table {}", &table[5..]);
+            let section = report.split(&heading).nth(1).unwrap_or_else(|| panic!("no {heading}"));
+            let section = section.split("\n## ").next().unwrap();
+            let mean_row = section.lines().find(|l| l.starts_with("| mean |")).unwrap_or_else(|| panic!("{section}"));
+            assert!(
+                mean_row.contains(&format!("| {cd:.4} |")) && mean_row.contains(&format!("| {emd:.4} |")),
+                "{table} {m}: cd {cd:.4} emd {emd:.4} not in {mean_row}"
+            );
         }
     }
     for heading in ["## Table 1", "## Table 2", "## Table 3", "## Dense output"] {

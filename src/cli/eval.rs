@@ -13,7 +13,7 @@ use deformnet::eval::reconstruction::GridItem;
 use deformnet::eval::{EvalModels, EvalOptions, evaluate_reconstruction, table_markdown};
 use deformnet::progress::Progress;
 use deformnet::retrieval::{Embedder, RetrievalIndex};
-use deformnet::train::deformnet::{TemplateChoice, load_trained};
+use deformnet::train::deformnet::{DeformTrainConfig, PointLoss, TemplateChoice, load_trained};
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
@@ -84,12 +84,46 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
     {
         return Err(Error::InvalidArgument("the two runs take images of different sizes".into()));
     }
+    // Every compared model reads the same preprocessed images: their input sizes must agree.
+    let same_input = |run: &Path, c: &DeformTrainConfig| {
+        if c.model.image_size() == config.model.image_size() {
+            Ok(())
+        } else {
+            Err(Error::InvalidArgument(format!(
+                "{} takes {} px images, {} takes {} px",
+                run.display(),
+                c.model.image_size(),
+                a.checkpoint.display(),
+                config.model.image_size()
+            )))
+        }
+    };
     let variants: Vec<(String, deformnet::model::DeformNet, u64)> = a
         .variant
         .iter()
-        .map(|(n, r)| load_trained(r, None, &device).map(|(m, _, s)| (n.clone(), m, s)))
+        .map(|(n, r)| {
+            let (m, c, s) = load_trained(r, None, &device)?;
+            same_input(r, &c)?;
+            Ok((n.clone(), m, s))
+        })
         .collect::<Result<_>>()?;
-    let emd_trained = a.emd_checkpoint.as_deref().map(|r| load_trained(r, None, &device)).transpose()?;
+    let emd_trained = match &a.emd_checkpoint {
+        None => None,
+        Some(r) => {
+            let (m, c, s) = load_trained(r, None, &device)?;
+            same_input(r, &c)?;
+            if c.loss != PointLoss::EmdCorrespondence || config.loss != PointLoss::Chamfer {
+                return Err(Error::InvalidArgument(format!(
+                    "Table 3 compares a Chamfer-trained run with an EMD-trained one: {} was trained with {:?}, {} with {:?}",
+                    a.checkpoint.display(),
+                    config.loss,
+                    r.display(),
+                    c.loss
+                )));
+            }
+            Some((m, c, s))
+        }
+    };
     let retrieval = retrieval_run(&a, &config.templates)?;
     let index = RetrievalIndex::load(&retrieval)?;
     let embedder = Embedder::load(&retrieval, &device)?;
@@ -146,9 +180,10 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         results.rows.iter().filter(|r| r.table == name).cloned().collect()
     };
     let images = results.items.iter().filter(|i| i.method == "Ours").count();
+    let sparse_points = cache.config().sparse_points;
     let mut md = format!(
         "# Evaluation\n\n{} test shapes x {} views ({images} images) of `{}`, split test; model `{}` at step {step}{}; \
-         retrieval `{}`. Metrics under the hemisphere normalization of the ground truth, 1024 points: CD (squared \
+         retrieval `{}`. Metrics under the hemisphere normalization of the ground truth, {sparse_points} points: CD (squared \
          distances, mean per cloud, both directions summed), exact EMD (mean matched distance), F-score at 1% and 2% \
          of the box diagonal. Category rows are means over images, the mean row the mean of the categories. \
          Made by `{}` in {seconds:.0} s.\n\n## Table 1: Ours, Rtrv (the retrieved template undeformed), No Rtrv\n\n{}",
@@ -187,15 +222,15 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         let ours = table("table1");
         let sparse = |c: &str| ours.iter().find(|r| r.method == "Ours" && r.category == c).map(|r| r.cd);
         md += &format!(
-            "\n## Dense output\n\nThe model, trained on 1024 points, deforms the template's {} dense samples by the \
-             same lattice offsets; CD against the truth's dense samples (first view of each test shape; the 1024-point \
-             column is over all views). F-scores at 1% of the box diagonal.\n\n{}",
+            "\n## Dense output\n\nThe model, trained on {sparse_points} points, deforms the template's {} dense samples \
+             by the same lattice offsets; CD against the truth's dense samples (first view of each test shape; the \
+             {sparse_points}-point column is over all views). F-scores at 1% of the box diagonal.\n\n{}",
             results.dense[0].points,
-            deformnet::eval::dense_markdown(&results.dense, &sparse)
+            deformnet::eval::dense_markdown(&results.dense, sparse_points, &sparse)
         );
     }
     md += &figures(&a, &results.items)?;
-    md += &grid(&a, &results.grid)?;
+    md += &grid(&a, &results.grid, sparse_points)?;
     md += &meshes(&a, &results.grid, &shapes)?;
     write(&a.out.join("report.md"), &md)?;
     println!("{md}");
@@ -237,7 +272,7 @@ fn figures(a: &EvalArgs, items: &[deformnet::eval::reconstruction::ItemResult]) 
             (series("train", "chamfer"), series("validation", "chamfer"), series("validation", "template_chamfer"));
         let text = ChartText { title: "Training", x: "step", y: "Chamfer distance" };
         let series = [
-            Series { label: "train (Chamfer term, mean of 25 steps)", points: &train },
+            Series { label: "train (Chamfer term, mean of each log interval)", points: &train },
             Series { label: "validation, output", points: &val },
             Series { label: "validation, undeformed template", points: &template },
         ];
@@ -268,7 +303,7 @@ fn names(items: &[GridItem]) -> String {
 }
 
 /// The visual grid and, when the dense clouds were kept, the dense grid: PNGs and Markdown.
-fn grid(a: &EvalArgs, items: &[GridItem]) -> Result<String> {
+fn grid(a: &EvalArgs, items: &[GridItem], sparse_points: usize) -> Result<String> {
     if items.is_empty() {
         return Ok(String::new());
     }
@@ -285,7 +320,7 @@ fn grid(a: &EvalArgs, items: &[GridItem]) -> Result<String> {
     super::reconstruct::write_png(&a.out.join("visual_grid.png"), &visual_grid(&rows, 192)?)?;
     let mut md = format!(
         "\n![visual grid](visual_grid.png)\n\nVisual grid, one row per image ({}): the input, the retrieved template \
-         (blue), Ours (orange), the ground truth (green), 1024 points each, seen from the input's camera.\n",
+         (blue), Ours (orange), the ground truth (green), {sparse_points} points each, seen from the input's camera.\n",
         names(items)
     );
     let dense: Vec<(&GridItem, &image::RgbaImage)> =
@@ -305,7 +340,7 @@ fn grid(a: &EvalArgs, items: &[GridItem]) -> Result<String> {
         super::reconstruct::write_png(&a.out.join("dense_output.png"), &visual_grid(&rows, 256)?)?;
         md += &format!(
             "\n![dense output](dense_output.png)\n\nDense output, the same images: the template's {points} dense \
-             samples (blue), moved by the lattice offsets the model predicted for its 1024 points (orange), and the \
+             samples (blue), moved by the lattice offsets the model predicted for its {sparse_points} points (orange), and the \
              truth's {points} samples (green).\n"
         );
     }

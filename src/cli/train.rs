@@ -62,11 +62,11 @@ pub struct TrainArgs {
     pub devices: Vec<usize>,
     /// Group normalization with this many groups instead of batch normalization in the image
     /// trunk (new runs; for small per-device batches with --devices).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "resume")]
     pub group_norm: Option<usize>,
     /// The point-set loss: Chamfer, or the paper's EMD on exact template-target matchings
     /// (solved once per pair, kept in CACHE/correspondences/).
-    #[arg(long, value_enum, default_value_t = PointLossArg::Chamfer)]
+    #[arg(long, value_enum, default_value_t = PointLossArg::Chamfer, conflicts_with = "resume")]
     pub loss: PointLossArg,
     /// Without the U-Net's skip connections (the ablation).
     #[arg(long)]
@@ -210,7 +210,8 @@ fn datasets(
         }
     };
     let validation = (!validation.is_empty()).then(|| Arc::new(validation));
-    let correspondences = (config.loss == PointLoss::EmdCorrespondence).then(|| CorrespondenceStore::in_cache(&cache));
+    let correspondences =
+        (config.loss == PointLoss::EmdCorrespondence).then(|| CorrespondenceStore::in_cache(&cache)).transpose()?;
     Ok(TrainData { train: Arc::new(train_set), validation, correspondences })
 }
 
@@ -241,7 +242,8 @@ pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
     if devices.len() > 1 && config.model.image.group_norm.is_none() {
         eprintln!(
             "note: the image trunk uses batch normalization, so each device normalizes its piece of the batch \
-             on its own statistics (train with --group-norm G for results independent of the split)"
+             on its own statistics and the shared running statistics take one update per device and step \
+             (start the run with --group-norm G for results independent of the split)"
         );
     }
     let bar = Arc::new(Bar::new());

@@ -1,5 +1,6 @@
-//! Dense output: the model is trained on 1024 points per cloud, but its deformation is a
-//! lattice, so it moves any number of template points. Here it moves the template's dense
+//! Dense output: the model is trained on the cache's sparse points (1024 by default), but its
+//! deformation is a lattice, so it moves any number of template points (samples outside the
+//! lattice's box, which is fitted to the sparse points, follow the same polynomial map). Here it moves the template's dense
 //! samples (16384 in the default cache), measured against the truth's dense samples.
 
 use std::collections::{BTreeMap, HashMap};
@@ -127,12 +128,12 @@ pub fn evaluate_dense(
     Ok((rows, clouds))
 }
 
-/// The dense rows as Markdown, with Ours/Rtrv and, where `sparse` gives it, Ours' CD at the
-/// training resolution beside the dense one.
-pub fn dense_markdown(rows: &[DenseRow], sparse_ours_cd: &dyn Fn(&str) -> Option<f64>) -> String {
+/// The dense rows as Markdown, with Ours/Rtrv and, where `sparse_ours_cd` gives it, Ours' CD at
+/// the training resolution (`sparse_points`) beside the dense one.
+pub fn dense_markdown(rows: &[DenseRow], sparse_points: usize, sparse_ours_cd: &dyn Fn(&str) -> Option<f64>) -> String {
     let points = rows.first().map_or(0, |r| r.points);
     let mut s = format!(
-        "| category | Ours CD ({points}) | Rtrv CD ({points}) | Ours/Rtrv CD | Ours CD (1024) | Ours F@1% | Rtrv F@1% | images |\n\
+        "| category | Ours CD ({points}) | Rtrv CD ({points}) | Ours/Rtrv CD | Ours CD ({sparse_points}) | Ours F@1% | Rtrv F@1% | images |\n\
          |---|---|---|---|---|---|---|---|\n"
     );
     for r in rows {

@@ -62,8 +62,32 @@ pub fn render_other_look_on(
 mod tests {
     use super::*;
 
-    /// Forcing the backdrop family changes nothing else: the unforced render is exactly the
-    /// forced render of the family its seed drew, and both families occur over a few seeds.
+    /// `render_other_look` before the backdrop could be forced, kept as the reference for the
+    /// images that earlier other-look figures were measured on.
+    fn old_render_other_look(mesh: &TriMesh, view: &ViewParams, seed: u64) -> RgbaImage {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let mut colour = || -> [u8; 3] { std::array::from_fn(|_| rng.random_range(0..=255u8)) };
+        let (object, a, b) = (colour(), colour(), colour());
+        let options = RenderOptions {
+            ambient: rng.random_range(0.15..0.5),
+            diffuse: rng.random_range(0.5..0.9),
+            light_dir: [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(0.2..1.0)],
+            ..RenderOptions::default()
+        };
+        let camera = Camera::from_view(view, R2N2_IMAGE_SIZE, R2N2_IMAGE_SIZE).unwrap();
+        let image = render_mesh_with(mesh, &camera, object, &options);
+        let backdrop = if rng.random_bool(0.5) {
+            Backdrop::Checker(a, b, rng.random_range(6..20))
+        } else {
+            Backdrop::Gradient(a, b)
+        };
+        let look =
+            Look { brightness: rng.random_range(-0.1..0.1), contrast: rng.random_range(0.8..1.2), ..Look::IDENTITY };
+        restyle(&image, &look, &backdrop, rng.random_range(0.0..0.8))
+    }
+
+    /// Forcing the backdrop family changes nothing else: the unforced render is exactly the old
+    /// one and the forced render of the family its seed drew, and both families occur.
     #[test]
     fn a_forced_backdrop_keeps_the_rest_of_the_look() {
         let mesh = crate::geometry::primitives::cuboid([0.0; 3], [0.2, 0.15, 0.1]).unwrap();
@@ -77,6 +101,7 @@ mod tests {
         let mut drawn = Vec::new();
         for seed in 0..6 {
             let free = render_other_look(&mesh, &view, seed).unwrap();
+            assert!(free == old_render_other_look(&mesh, &view, seed), "seed {seed}: not the old render");
             let checker = render_other_look_on(&mesh, &view, seed, Some(OtherLookBackdrop::Checker)).unwrap();
             let gradient = render_other_look_on(&mesh, &view, seed, Some(OtherLookBackdrop::Gradient)).unwrap();
             assert_ne!(checker, gradient, "seed {seed}");

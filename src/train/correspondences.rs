@@ -28,9 +28,15 @@ impl CorrespondenceStore {
         CorrespondenceStore { dir: dir.into() }
     }
 
-    /// The store inside a cache: its matchings are between that cache's sparse points.
-    pub fn in_cache(cache: &ShapeCache) -> Self {
-        Self::new(cache.dir().join("correspondences").join("emd-exact"))
+    /// The store inside a cache: its matchings are between that cache's sparse points. The
+    /// folder is named after the cache's settings (`emd-exact-HASH`), so a cache rebuilt with
+    /// other points never reuses matchings solved for the old ones.
+    pub fn in_cache(cache: &ShapeCache) -> Result<Self> {
+        let settings = serde_json::to_vec(cache.config())
+            .map_err(|e| Error::InvalidArgument(format!("cannot serialize the cache settings: {e}")))?;
+        let hash =
+            settings.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+        Ok(Self::new(cache.dir().join("correspondences").join(format!("emd-exact-{hash:016x}"))))
     }
 
     pub fn dir(&self) -> &Path {

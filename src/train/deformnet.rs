@@ -243,28 +243,42 @@ struct StepFigures {
     smoothness: f64,
 }
 
-/// The step's batch split over `devices` (one piece each, moved there), each piece's loss
-/// computed by a replica of `model` forked to its device and weighted by its share of the
-/// batch, so that the summed gradients are those of the whole batch's mean loss. The replicas
-/// and weighted losses come back for the backward passes, with the step's figures.
-fn data_parallel_losses(
+/// One data-parallel step's gradients and figures. The batch is split over `devices` (one
+/// piece each, moved there; the EMD matchings are solved once, for the whole batch); a replica
+/// of `model` forked to each device computes its piece's loss, weighted by the piece's share of
+/// the batch, so that the summed gradients are those of the whole batch's mean loss. Every
+/// forward is queued before any backward, and nothing is read back until all backward passes
+/// are queued, so that devices with queues of their own (GPUs) work at the same time.
+fn data_parallel_step(
     model: &DeformNet,
     batch: ShapeViewBatch,
     devices: &[Device],
     correspondences: Option<&CorrespondenceStore>,
     config: &DeformTrainConfig,
     progress: &dyn Progress,
-) -> Result<(Vec<(DeformNet, Tensor<1>)>, StepFigures)> {
+) -> Result<(Vec<(GradientsParams, Device)>, StepFigures)> {
     const OP: &str = "train_deformnet";
-    let b = batch.len() as f64;
-    let mut figures = StepFigures::default();
-    let mut replicas = Vec::with_capacity(devices.len());
+    let b = batch.len();
+    let matching = correspondences.map(|c| c.matchings(&batch, progress)).transpose()?;
+    let mut pieces = Vec::with_capacity(devices.len());
+    let mut start = 0;
     for (piece, device) in batch.split(devices.len())?.into_iter().zip(devices) {
-        let share = piece.len() as f64 / b;
-        let piece = piece.to_device(device);
+        let len = piece.len();
+        let share = len as f64 / b as f64;
+        let matching = matching.as_ref().map(|m| m.clone().narrow(0, start, len).to_device(device));
+        start += len;
         let replica = model.clone().fork(device);
-        let matching = correspondences.map(|c| c.matchings(&piece, progress)).transpose()?;
-        let loss = step_loss(&replica, piece, matching, config)?;
+        let loss = step_loss(&replica, piece.to_device(device), matching, config)?;
+        pieces.push((replica, loss, share, device.clone()));
+    }
+    let grads = pieces
+        .iter()
+        .map(|(replica, loss, share, device)| {
+            (GradientsParams::from_grads(loss.total.clone().mul_scalar(*share).backward(), replica), device.clone())
+        })
+        .collect();
+    let mut figures = StepFigures::default();
+    for (_, loss, share, _) in &pieces {
         figures.loss += share * read_scalar(OP, loss.total.clone())?;
         figures.chamfer += share * read_scalar(OP, loss.chamfer.clone())?;
         if let Some(emd) = &loss.emd {
@@ -272,9 +286,8 @@ fn data_parallel_losses(
         }
         figures.l1 += share * read_scalar(OP, loss.regularization.l1.clone())?;
         figures.smoothness += share * read_scalar(OP, loss.regularization.smoothness.clone())?;
-        replicas.push((replica, loss.total.mul_scalar(share)));
     }
-    Ok((replicas, figures))
+    Ok((grads, figures))
 }
 
 /// Trains (or continues) the run in `run` up to `total_steps` steps, or less as `session` says,
@@ -282,9 +295,11 @@ fn data_parallel_losses(
 ///
 /// With several `devices`, each step is data-parallel: the batch is split evenly, a replica of
 /// the model on each device computes its piece's gradients, and burn-optim's `step_multi` sums
-/// them, the same step as on one device up to float rounding (with a trunk using batch
-/// normalization, each piece normalizes with its own statistics: use `group_norm` there). The
-/// first device holds the model between steps and is the one validation and checkpoints use.
+/// them, the same step as on one device up to float rounding. With a trunk using batch
+/// normalization that equality does not hold: each piece normalizes with its own statistics,
+/// and the replicas share the running statistics, which then take one momentum update per
+/// device and step (use `group_norm` for several devices). The first device holds the model
+/// between steps and is the one validation and checkpoints use.
 ///
 /// Deterministic: the batch of step `s` depends only on the seeds and `s`, so a run resumed from
 /// a checkpoint computes the same steps as one that never stopped. A step whose loss is not
@@ -382,19 +397,14 @@ pub fn train_deformnet(
             let batch = batch?;
             let lr = scheduler.step();
             let rate = lr.base();
-            let (replicas, figures) =
-                data_parallel_losses(&model, batch, &replica_devices, correspondences, config, progress)?;
+            let (grads, figures) =
+                data_parallel_step(&model, batch, &replica_devices, correspondences, config, progress)?;
             let value = figures.loss;
             state.step += 1;
             state.data_position = state.step * b as u64;
             if value.is_finite() {
                 bad_in_a_row = 0;
                 window.add(&figures);
-                let grads = replicas
-                    .iter()
-                    .zip(&replica_devices)
-                    .map(|((replica, loss), d)| (GradientsParams::from_grads(loss.backward(), replica), d.clone()))
-                    .collect();
                 // step_multi updates each parameter on the device that summed its gradients;
                 // the model comes back to the first device for validation and checkpoints.
                 model = optimizer.step_multi(lr, model, MultiGradientsParams { grads }).fork(&ad);

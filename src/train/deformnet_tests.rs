@@ -249,6 +249,11 @@ fn the_emd_loss_trains_on_matchings_it_stores() {
     let first: serde_json::Value = serde_json::from_str(log.lines().next().unwrap()).unwrap();
     let (emd, chamfer) = (first["emd"].as_f64().unwrap(), first["chamfer"].as_f64().unwrap());
     assert!(emd > 0.0 && chamfer > 0.0 && emd.is_finite(), "{first}");
+    // The loss trained on is the EMD term plus the regularizers, not the Chamfer distance.
+    let (l1, smooth) = (first["l1"].as_f64().unwrap(), first["smoothness"].as_f64().unwrap());
+    let want = emd + c.regularizer.l1_weight * l1 + c.regularizer.smoothness_weight * smooth;
+    let loss = first["loss"].as_f64().unwrap();
+    assert!((loss - want).abs() < 1e-5 * want, "loss {loss} vs emd + regularizers {want}");
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.path().join("config.json")).unwrap()).unwrap();
     assert_eq!(config["loss"], "EmdCorrespondence");

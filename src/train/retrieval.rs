@@ -129,7 +129,7 @@ pub fn train_retrieval(
     let ad = if device.is_autodiff() { device.clone() } else { device.clone().autodiff() };
     let (mut state, mut net, mut optim) = match session.start {
         Start::Fresh => {
-            if state_path.exists() {
+            if state_path.exists() || !CheckpointStore::new(run, KEEP_CHECKPOINTS)?.steps()?.is_empty() {
                 return Err(Error::InvalidArgument(format!(
                     "{} already holds a training run; resume it or choose another folder",
                     run.display()
@@ -163,7 +163,9 @@ pub fn train_retrieval(
                         state_path.display(),
                         state.step
                     ));
-                    checkpoint(&r.model, &r.optimizer, &state, run)?;
+                    // Only the files that lag: re-saving the checkpoint itself would first
+                    // remove the one usable folder.
+                    write_outputs(&r.model, &state, run)?;
                 }
                 (state, r.model, r.optimizer)
             } else {
@@ -277,6 +279,11 @@ fn checkpoint(net: &EmbeddingNet, optim: &burn::optim::ModuleOptimizer, state: &
         best: None,
     };
     CheckpointStore::new(run, KEEP_CHECKPOINTS)?.save(net, optim, None, &loop_state)?;
+    write_outputs(net, state, run)
+}
+
+/// The run's current network (what [`Embedder::load`] reads) and its report.
+fn write_outputs(net: &EmbeddingNet, state: &TrainState, run: &Path) -> Result<()> {
     Embedder::save_net(net, &state.config.net, run)?;
     let text = serde_json::to_string_pretty(state)
         .map_err(|e| Error::InvalidArgument(format!("cannot serialize the training state: {e}")))?;
