@@ -223,6 +223,15 @@ fn step_loss(
     config: &DeformTrainConfig,
 ) -> Result<StepLoss> {
     let offsets = model.forward(batch.images, batch.template_voxels);
+    // Diverged weights give non-finite offsets, which the losses refuse as bad input: report
+    // them as a non-finite loss instead (still on the graph, so the backward pass runs), and
+    // the loop skips the batch.
+    let finite = offsets.clone().inner().is_nan().bool_or(offsets.clone().inner().is_inf()).any().bool_not();
+    if !finite.into_scalar::<bool>() {
+        let nan = offsets.sum().mul_scalar(f32::NAN);
+        let regularization = DeformRegularization { l1: nan.clone(), smoothness: nan.clone(), total: nan.clone() };
+        return Ok(StepLoss { total: nan.clone(), chamfer: nan.clone(), emd: matching.map(|_| nan), regularization });
+    }
     let points = ffd_displace_grid(batch.template_points, batch.template_basis, offsets.clone())?;
     let chamfer = chamfer_distance(points.clone(), batch.target_points.clone(), &ChamferOptions::default())?
         .distance

@@ -316,3 +316,34 @@ fn a_step_split_over_two_devices_equals_the_whole_batch_step() {
     .to_string();
     assert!(e.contains("cannot be split over 3 devices"), "{e}");
 }
+
+/// A run whose weights blow up (an absurd learning rate) gets non-finite offsets: those steps
+/// are skipped with a warning, `max_bad_steps` of them in a row stop the run with a clear
+/// error, and the checkpoints written before stay loadable.
+#[test]
+fn a_diverging_run_skips_then_stops_and_keeps_its_checkpoint() {
+    let f = fixture();
+    let device = Device::flex();
+    let mut c = config();
+    c.learning_rate = 1e30;
+    c.final_learning_rate = 1e30;
+    c.max_bad_steps = 2;
+    c.checkpoint_every = 1;
+    c.validate_every = 0;
+    let run = tempfile::tempdir().unwrap();
+    let e = train_deformnet(
+        &f.data,
+        &c,
+        8,
+        run.path(),
+        Session::to_end(Start::Fresh),
+        std::slice::from_ref(&device),
+        &NoProgress,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("training diverged") && e.contains("2 steps in a row"), "{e}");
+    let steps = CheckpointStore::new(run.path(), c.keep_last).unwrap().steps().unwrap();
+    let last = *steps.last().expect("the steps before the divergence were saved");
+    assert!(load_trained(run.path(), Some(last), &device).is_ok());
+}
