@@ -232,6 +232,11 @@ pub fn run(global: &GlobalArgs, a: TrainArgs) -> Result<()> {
         Start::Resume => read_run_config(&run)?,
     };
     let device = global.device()?;
+    if !a.devices.is_empty() && global.device.is_some() {
+        return Err(Error::InvalidArgument(
+            "give --device N (one adapter) or --devices A,B (several), not both".into(),
+        ));
+    }
     let devices = match a.devices.as_slice() {
         [] => vec![device.clone()],
         indices => indices
