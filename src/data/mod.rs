@@ -22,7 +22,7 @@ pub mod user_image;
 pub use category::Category;
 pub use index::{IndexOptions, ShapeIndex, ShapeRecord};
 pub use key::ShapeKey;
-pub(crate) use key::derive_seed;
+pub(crate) use key::{FNV_OFFSET, derive_seed, fnv1a};
 pub use layout::ShapeNetVersion;
 pub use roots::{DatasetRoots, SYNTH_RENDERING_DIR, SYNTH_SHAPENET_DIR, SYNTH_VOXEL_DIR};
 pub use shapenet_rendering::RenderingSet;

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use burn::prelude::*;
 use rayon::prelude::*;
 
-use crate::data::ShapeKey;
 use crate::data::batch::ShapeViewBatch;
 use crate::data::cache::ShapeCache;
+use crate::data::{FNV_OFFSET, ShapeKey, fnv1a};
 use crate::geometry::vec3s_from_flat;
 use crate::ops::emd::EmdCorrespondence;
 use crate::ops::host::read_vec;
@@ -34,8 +34,7 @@ impl CorrespondenceStore {
     pub fn in_cache(cache: &ShapeCache) -> Result<Self> {
         let settings = serde_json::to_vec(cache.config())
             .map_err(|e| Error::InvalidArgument(format!("cannot serialize the cache settings: {e}")))?;
-        let hash =
-            settings.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3));
+        let hash = fnv1a(FNV_OFFSET, &settings);
         Ok(Self::new(cache.dir().join("correspondences").join(format!("emd-exact-{hash:016x}"))))
     }
 
