@@ -230,8 +230,10 @@ pub fn run(global: &GlobalArgs, a: EvalArgs) -> Result<()> {
         );
     }
     md += &figures(&a, &results.items)?;
-    md += &grid(&a, &results.grid, sparse_points)?;
-    md += &meshes(&a, &results.grid, &shapes)?;
+    // The grid images' inputs, read once for the three grids.
+    let grid_inputs = inputs(&results.grid)?;
+    md += &grid(&a, &results.grid, &grid_inputs, sparse_points)?;
+    md += &meshes(&a, &results.grid, &grid_inputs, &shapes)?;
     write(&a.out.join("report.md"), &md)?;
     println!("{md}");
     println!("wrote {} and report.md in {seconds:.1} s", a.out.join("results.json").display());
@@ -303,14 +305,13 @@ fn names(items: &[GridItem]) -> String {
 }
 
 /// The visual grid and, when the dense clouds were kept, the dense grid: PNGs and Markdown.
-fn grid(a: &EvalArgs, items: &[GridItem], sparse_points: usize) -> Result<String> {
+fn grid(a: &EvalArgs, items: &[GridItem], images: &[image::RgbaImage], sparse_points: usize) -> Result<String> {
     if items.is_empty() {
         return Ok(String::new());
     }
-    let images = inputs(items)?;
     let rows: Vec<GridRow> = items
         .iter()
-        .zip(&images)
+        .zip(images)
         .map(|(g, img)| GridRow {
             input: img,
             view: g.view,
@@ -324,7 +325,7 @@ fn grid(a: &EvalArgs, items: &[GridItem], sparse_points: usize) -> Result<String
         names(items)
     );
     let dense: Vec<(&GridItem, &image::RgbaImage)> =
-        items.iter().zip(&images).filter(|(g, _)| g.dense.is_some()).collect();
+        items.iter().zip(images).filter(|(g, _)| g.dense.is_some()).collect();
     let rows: Vec<GridRow> = dense
         .iter()
         .filter_map(|(g, img)| {
@@ -349,29 +350,29 @@ fn grid(a: &EvalArgs, items: &[GridItem], sparse_points: usize) -> Result<String
 
 /// The template meshes deformed by each grid image's offsets: OBJ files under `meshes/` and a
 /// grid of input, template mesh, deformed mesh and the truth's mesh.
-fn meshes(a: &EvalArgs, items: &[GridItem], shapes: &deformnet::data::ShapeIndex) -> Result<String> {
+fn meshes(
+    a: &EvalArgs,
+    items: &[GridItem],
+    images: &[image::RgbaImage],
+    shapes: &deformnet::data::ShapeIndex,
+) -> Result<String> {
     let mut rows = Vec::new();
     let dir = a.out.join("meshes");
     std::fs::create_dir_all(&dir).map_err(|e| Error::io(&dir, e))?;
-    let mut kept = Vec::new();
-    for g in items {
+    for (g, img) in items.iter().zip(images) {
         let (Some(template), Some(truth)) = (shapes.get(&g.template_key), shapes.get(&g.target)) else { continue };
         let mesh = template.read_mesh()?;
         let deformed = g.lattice.deform_mesh(&mesh, &g.offsets)?;
         let name = format!("{}-{}", g.category.name(), g.target.id);
         deformnet::io::write_obj(dir.join(format!("{name}.obj")), &deformed)?;
-        rows.push((mesh, deformed, truth.read_mesh()?));
-        kept.push(g.clone());
+        rows.push((g, img, mesh, deformed, truth.read_mesh()?));
     }
-    if kept.is_empty() {
+    if rows.is_empty() {
         return Ok(String::new());
     }
-    let images = inputs(&kept)?;
-    let grid_rows: Vec<GridRow> = kept
+    let grid_rows: Vec<GridRow> = rows
         .iter()
-        .zip(&images)
-        .zip(&rows)
-        .map(|((g, img), (m, d, t))| GridRow {
+        .map(|(g, img, m, d, t)| GridRow {
             input: img,
             view: g.view,
             panels: [Panel::Mesh(m), Panel::Mesh(d), Panel::Mesh(t)],
