@@ -3,26 +3,9 @@
 //! Markdown.
 
 use std::path::Path;
-use std::process::Command;
 
-fn deformnet(args: &[&str]) {
-    let out = Command::new(env!("CARGO_BIN_EXE_deformnet"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "deformnet {}: {}\n{}",
-        args.join(" "),
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-}
-
-fn path(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::{ok, path};
 
 /// Pixels that are not white, and the number of distinct colours.
 fn drawn(png: &Path) -> (usize, usize) {
@@ -38,39 +21,33 @@ fn eval_writes_every_table_and_figure() {
     let d = dir.path();
     let (synth, cache, retrieval, out) = (d.join("synth"), d.join("cache"), d.join("retrieval"), d.join("report"));
     let data = ["--synthetic", path(&synth)];
-    deformnet(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
-    deformnet(
-        &[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]].concat(),
-    );
-    deformnet(
-        &[
-            &["train-retrieval"][..],
-            &data,
-            &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
-        ]
-        .concat(),
-    );
-    deformnet(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
+    ok(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
+    ok(&[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]].concat());
+    ok(&[
+        &["train-retrieval"][..],
+        &data,
+        &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
+    ]
+    .concat());
+    ok(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
     let train = |name: &str, extra: &[&str]| {
         let run = d.join(name);
         let common =
             ["--cache", path(&cache), "--steps", "2", "--batch", "2", "--validate-every", "1", "--out", path(&run)];
-        deformnet(&[&["train"][..], &data, &common, extra].concat());
+        ok(&[&["train"][..], &data, &common, extra].concat());
         run
     };
     let main = train("main", &["--retrieval", path(&retrieval)]);
     let nortrv = train("nortrv", &["--no-retrieval"]);
     let emd = train("emd", &["--retrieval", path(&retrieval), "--loss", "emd"]);
     let variant = format!("no skips={}", path(&main));
-    deformnet(
-        &[
-            &["eval", "--checkpoint", path(&main), "--no-retrieval-checkpoint", path(&nortrv)][..],
-            &["--emd-checkpoint", path(&emd), "--variant", &variant],
-            &data,
-            &["--cache", path(&cache), "--views", "1", "--out", path(&out)],
-        ]
-        .concat(),
-    );
+    ok(&[
+        &["eval", "--checkpoint", path(&main), "--no-retrieval-checkpoint", path(&nortrv)][..],
+        &["--emd-checkpoint", path(&emd), "--variant", &variant],
+        &data,
+        &["--cache", path(&cache), "--views", "1", "--out", path(&out)],
+    ]
+    .concat());
 
     for (png, (w, h)) in [
         ("sensitivity.png", (560, 560)),

@@ -2,7 +2,6 @@
 //! backends agree, users' image formats work, and damaged bundles or inputs are clear errors.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 use burn::tensor::Device;
 use deformnet::data::Category;
@@ -10,6 +9,9 @@ use deformnet::data::synth::{SynthConfig, write_synthetic};
 use deformnet::progress::NoProgress;
 use deformnet::reconstruct::{BUNDLE_CONFIG_FILE, BUNDLE_WEIGHTS_FILE, ReconstructOptions, Reconstructor};
 use image::{Rgba, RgbaImage};
+
+mod common;
+use common::run as deformnet;
 
 fn shipped() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("models/synth-small")
@@ -23,14 +25,6 @@ fn chair_rendering(dir: &Path) -> PathBuf {
     let root = summary.roots.renderings.unwrap().join(Category::Chair.synset());
     let shape = std::fs::read_dir(&root).unwrap().flatten().next().unwrap().path();
     shape.join("rendering").join("00.png")
-}
-
-fn deformnet(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_deformnet"))
-        .args(args)
-        .env("XDG_RUNTIME_DIR", std::env::temp_dir())
-        .output()
-        .unwrap()
 }
 
 /// The shipped bundle's files but `leave_out` copied into `dir/bundle`; the template library is

@@ -10,6 +10,7 @@ use crate::data::{Category, IndexOptions, ShapeIndex, Split, Subset};
 use crate::model::inception::InceptionTrunkConfig;
 use crate::ops::host::read_vec;
 use crate::progress::NoProgress;
+use crate::testing::copy_dir;
 
 /// A network small enough to train in a test.
 fn tiny() -> DeformNetConfig {
@@ -63,6 +64,17 @@ fn config() -> DeformTrainConfig {
     c
 }
 
+/// [`train_deformnet`] on flex alone, without progress reports.
+fn train_on_flex(
+    data: &TrainData,
+    config: &DeformTrainConfig,
+    total_steps: u64,
+    run: &std::path::Path,
+    session: Session,
+) -> Result<TrainReport> {
+    train_deformnet(data, config, total_steps, run, session, &[Device::flex()], &NoProgress)
+}
+
 fn weights(model: &DeformNet) -> Vec<f32> {
     let mut w: Vec<f32> = read_vec("test", model.head.conv.weight.val()).unwrap();
     w.extend(read_vec::<f32, 2, _>("test", model.image_fc.weight.val()).unwrap());
@@ -76,18 +88,6 @@ fn paper_regularizer_scales_lambda_to_mean_reductions() {
     assert!((r.smoothness_weight - 0.05 * 144.0 / 1024.0).abs() < 1e-12, "{r:?}");
 }
 
-fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target)
-        } else {
-            std::fs::copy(e.path(), target).map(|_| ()).unwrap()
-        }
-    }
-}
-
 /// A run resumed from its step-5 checkpoint ends where the run that never stopped ends (the
 /// rate drops at step 4, an epoch ends every 3 steps, a validation runs at step 4). The resumed
 /// copy starts from the checkpoint alone, so the comparison does not depend on the seeded
@@ -99,16 +99,7 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     let mut c = config();
     c.checkpoint_every = 5;
     let straight = tempfile::tempdir().unwrap();
-    let r = train_deformnet(
-        &f.data,
-        &c,
-        8,
-        straight.path(),
-        Session::to_end(Start::Fresh),
-        std::slice::from_ref(&device),
-        &NoProgress,
-    )
-    .unwrap();
+    let r = train_on_flex(&f.data, &c, 8, straight.path(), Session::to_end(Start::Fresh)).unwrap();
     assert_eq!((r.step, r.skipped_steps), (8, 0));
     let v = r.last_validation.expect("validated at the end");
     assert_eq!(v.items, f.data.validation.as_ref().unwrap().len());
@@ -122,28 +113,9 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     std::fs::copy(straight.path().join("metrics.jsonl"), resumed.path().join("metrics.jsonl")).unwrap();
     let ck = |run: &std::path::Path| run.join("checkpoints").join("step-00000005");
     copy_dir(&ck(straight.path()), &ck(resumed.path()));
-    let again = train_deformnet(
-        &f.data,
-        &c,
-        8,
-        resumed.path(),
-        Session::to_end(Start::Fresh),
-        std::slice::from_ref(&device),
-        &NoProgress,
-    )
-    .unwrap_err()
-    .to_string();
+    let again = train_on_flex(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Fresh)).unwrap_err().to_string();
     assert!(again.contains("already holds a training run"), "{again}");
-    let r = train_deformnet(
-        &f.data,
-        &c,
-        8,
-        resumed.path(),
-        Session::to_end(Start::Resume),
-        std::slice::from_ref(&device),
-        &NoProgress,
-    )
-    .unwrap();
+    let r = train_on_flex(&f.data, &c, 8, resumed.path(), Session::to_end(Start::Resume)).unwrap();
     assert_eq!(r.step, 8);
     let (b, _, _) = load_trained(resumed.path(), Some(8), &device).unwrap();
     let (wa, wb) = (weights(&a), weights(&b));
@@ -162,26 +134,13 @@ fn a_resumed_run_equals_one_that_never_stopped() {
     // A call that stops early leaves a checkpoint at its last step.
     let short = tempfile::tempdir().unwrap();
     let first = Session { start: Start::Fresh, max_steps: Some(3), max_seconds: None };
-    assert_eq!(
-        train_deformnet(&f.data, &c, 8, short.path(), first, std::slice::from_ref(&device), &NoProgress).unwrap().step,
-        3
-    );
+    assert_eq!(train_on_flex(&f.data, &c, 8, short.path(), first).unwrap().step, 3);
     assert_eq!(CheckpointStore::new(short.path(), 1).unwrap().steps().unwrap(), [3]);
 
     // Resuming with another network names the difference.
     let mut other = c.clone();
     other.model.bottleneck = 6;
-    let e = train_deformnet(
-        &f.data,
-        &other,
-        9,
-        short.path(),
-        Session::to_end(Start::Resume),
-        std::slice::from_ref(&device),
-        &NoProgress,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = train_on_flex(&f.data, &other, 9, short.path(), Session::to_end(Start::Resume)).unwrap_err().to_string();
     assert!(e.contains("model.bottleneck: 8 vs 6"), "{e}");
 }
 
@@ -227,21 +186,18 @@ fn overfitting_one_batch_lowers_the_chamfer_below_a_quarter() {
 #[test]
 fn the_emd_loss_trains_on_matchings_it_stores() {
     let mut f = fixture();
-    let device = Device::flex();
     let mut c = config();
     c.loss = PointLoss::EmdCorrespondence;
     let run = tempfile::tempdir().unwrap();
     let session = || Session { start: Start::Fresh, max_steps: Some(2), max_seconds: None };
-    let e = train_deformnet(&f.data, &c, 8, run.path(), session(), std::slice::from_ref(&device), &NoProgress)
-        .unwrap_err()
-        .to_string();
+    let e = train_on_flex(&f.data, &c, 8, run.path(), session()).unwrap_err().to_string();
     assert!(e.contains("correspondence store"), "{e}");
 
     let store_dir = tempfile::tempdir().unwrap();
     f.data.correspondences = Some(CorrespondenceStore::new(store_dir.path()));
     let run = tempfile::tempdir().unwrap();
     c.log_every = 1;
-    let r = train_deformnet(&f.data, &c, 8, run.path(), session(), std::slice::from_ref(&device), &NoProgress).unwrap();
+    let r = train_on_flex(&f.data, &c, 8, run.path(), session()).unwrap();
     assert_eq!(r.step, 2);
     let files = walk(store_dir.path());
     assert_eq!(files, 4, "2 steps of 2 different targets solve 4 matchings");
@@ -281,8 +237,7 @@ fn a_step_split_over_two_devices_equals_the_whole_batch_step() {
     c.validate_every = 0;
     let first = tempfile::tempdir().unwrap();
     let one_step = |start| Session { start, max_steps: Some(1), max_seconds: None };
-    let one = std::slice::from_ref(&device);
-    train_deformnet(&f.data, &c, 8, first.path(), one_step(Start::Fresh), one, &NoProgress).unwrap();
+    train_on_flex(&f.data, &c, 8, first.path(), one_step(Start::Fresh)).unwrap();
     let from_step_1 = || {
         let run = tempfile::tempdir().unwrap();
         std::fs::copy(first.path().join("config.json"), run.path().join("config.json")).unwrap();
@@ -291,7 +246,7 @@ fn a_step_split_over_two_devices_equals_the_whole_batch_step() {
         run
     };
     let (whole, split) = (from_step_1(), from_step_1());
-    train_deformnet(&f.data, &c, 8, whole.path(), one_step(Start::Resume), one, &NoProgress).unwrap();
+    train_on_flex(&f.data, &c, 8, whole.path(), one_step(Start::Resume)).unwrap();
     let two = [device.clone(), device.clone()];
     let r = train_deformnet(&f.data, &c, 8, split.path(), one_step(Start::Resume), &two, &NoProgress).unwrap();
     assert_eq!(r.step, 2);
@@ -331,17 +286,7 @@ fn a_diverging_run_skips_then_stops_and_keeps_its_checkpoint() {
     c.checkpoint_every = 1;
     c.validate_every = 0;
     let run = tempfile::tempdir().unwrap();
-    let e = train_deformnet(
-        &f.data,
-        &c,
-        8,
-        run.path(),
-        Session::to_end(Start::Fresh),
-        std::slice::from_ref(&device),
-        &NoProgress,
-    )
-    .unwrap_err()
-    .to_string();
+    let e = train_on_flex(&f.data, &c, 8, run.path(), Session::to_end(Start::Fresh)).unwrap_err().to_string();
     assert!(e.contains("training diverged") && e.contains("2 steps in a row"), "{e}");
     let steps = CheckpointStore::new(run.path(), c.keep_last).unwrap().steps().unwrap();
     let last = *steps.last().expect("the steps before the divergence were saved");

@@ -3,6 +3,7 @@ use crate::data::{Category, synth};
 use crate::model::inception::{BranchWidths, InceptionTrunkConfig};
 use crate::progress::NoProgress;
 use crate::render::{Camera, render_mesh};
+use crate::testing::copy_dir;
 
 /// `per_category` procedural shapes of each category, `views` renders each at `side` px.
 fn tiny_views(per_category: usize, views: usize, side: u32) -> ViewSet {
@@ -70,18 +71,6 @@ fn a_few_hundred_steps_raise_recall_well_above_chance() {
     let loaded = Embedder::load(run.path(), &device).unwrap();
     let again = heldout_recall(&loaded, &heldout, &config.net).unwrap();
     assert_eq!(again[0], after.recall_at_1);
-}
-
-fn copy_dir(from: &Path, to: &Path) {
-    std::fs::create_dir_all(to).unwrap();
-    for e in std::fs::read_dir(from).unwrap().flatten() {
-        let target = to.join(e.file_name());
-        if e.file_type().unwrap().is_dir() {
-            copy_dir(&e.path(), &target)
-        } else {
-            std::fs::copy(e.path(), target).map(|_| ()).unwrap()
-        }
-    }
 }
 
 #[test]
