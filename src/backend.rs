@@ -116,6 +116,11 @@ pub fn device(kind: BackendKind, wgpu_index: Option<usize>) -> Result<Device> {
     }
 }
 
+/// `device` with autodiff enabled (itself when it already is): what a training loop computes on.
+pub fn with_autodiff(device: &Device) -> Device {
+    if device.is_autodiff() { device.clone() } else { device.clone().autodiff() }
+}
+
 /// Like [`device`], with autodiff enabled (for training and gradient checks).
 pub fn autodiff_device(kind: BackendKind, wgpu_index: Option<usize>) -> Result<Device> {
     Ok(device(kind, wgpu_index)?.autodiff())

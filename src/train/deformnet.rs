@@ -256,8 +256,10 @@ struct StepFigures {
 /// piece each, moved there; the EMD matchings are solved once, for the whole batch); a replica
 /// of `model` forked to each device computes its piece's loss, weighted by the piece's share of
 /// the batch, so that the summed gradients are those of the whole batch's mean loss. Every
-/// forward is queued before any backward, and nothing is read back until all backward passes
-/// are queued, so that devices with queues of their own (GPUs) work at the same time.
+/// forward is computed before any backward, and the figures are read back only after all
+/// backward passes are queued, so that devices with queues of their own (GPUs) can overlap
+/// their backward work; the forwards still wait on their device where the losses check their
+/// inputs on the host (finite offsets and points).
 fn data_parallel_step(
     model: &DeformNet,
     batch: ShapeViewBatch,
@@ -339,8 +341,7 @@ pub fn train_deformnet(
             devices.len()
         )));
     }
-    let autodiff = |d: &Device| if d.is_autodiff() { d.clone() } else { d.clone().autodiff() };
-    let replica_devices: Vec<Device> = devices.iter().map(autodiff).collect();
+    let replica_devices: Vec<Device> = devices.iter().map(crate::backend::with_autodiff).collect();
     let correspondences = match (config.loss, &data.correspondences) {
         (PointLoss::EmdCorrespondence, None) => {
             return Err(Error::InvalidArgument(

@@ -126,7 +126,7 @@ pub fn train_retrieval(
     progress: &dyn Progress,
 ) -> Result<TrainState> {
     let state_path = run.join(TRAIN_STATE_FILE);
-    let ad = if device.is_autodiff() { device.clone() } else { device.clone().autodiff() };
+    let ad = crate::backend::with_autodiff(device);
     let (mut state, mut net, mut optim) = match session.start {
         Start::Fresh => {
             if state_path.exists() || !CheckpointStore::new(run, KEEP_CHECKPOINTS)?.steps()?.is_empty() {
