@@ -1,3 +1,4 @@
+use crate::ops::conv::Conv3dFast;
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::conv::{Conv3d, Conv3dConfig};
@@ -37,7 +38,7 @@ impl FfdHead {
     /// - output: `[B, N, N, N, 3]` indexed `[b, i, j, k, xyz]`: control point `c = i N^2 + j N + k`
     ///   of [`FfdBasis::deform_grid`](crate::ops::ffd::FfdBasis::deform_grid)
     pub fn forward(&self, grid: Tensor<5>) -> Tensor<5> {
-        self.conv.forward(grid).permute([0, 2, 3, 4, 1])
+        self.conv.forward_fast(grid).permute([0, 2, 3, 4, 1])
     }
 }
 

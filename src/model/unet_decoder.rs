@@ -1,3 +1,4 @@
+use crate::ops::conv::Conv3dFast;
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
@@ -98,13 +99,13 @@ impl UNetDecoder {
             assert_eq!(skips.len(), self.ups.len(), "UNetDecoder: one skip per level, finest first");
         }
         let act = |x| leaky_relu(x, self.negative_slope);
-        let mut x = act(self.bottleneck.forward(fused));
+        let mut x = act(self.bottleneck.forward_fast(fused));
         for (l, (up, conv)) in self.ups.iter().zip(&self.convs).enumerate() {
-            x = act(up.forward(x));
+            x = act(up.forward_fast(x));
             if self.skips {
                 x = Tensor::cat(vec![x, skips[skips.len() - 1 - l].clone()], 1);
             }
-            x = act(conv.forward(x));
+            x = act(conv.forward_fast(x));
         }
         x
     }

@@ -1,3 +1,4 @@
+use crate::ops::conv::Conv3dFast;
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
@@ -82,7 +83,7 @@ impl VoxelEncoder {
         let mut levels = Vec::with_capacity(self.convs.len());
         let mut x = voxels;
         for conv in &self.convs {
-            x = leaky_relu(conv.forward(x), self.negative_slope);
+            x = leaky_relu(conv.forward_fast(x), self.negative_slope);
             levels.push(x.clone());
         }
         let last = levels.pop().expect("init guarantees at least one level");

@@ -3,6 +3,7 @@
 //! Every op validates its inputs and says what it expected; all run on every backend.
 
 pub mod chamfer;
+pub mod conv;
 pub mod emd;
 pub mod ffd;
 pub mod host;

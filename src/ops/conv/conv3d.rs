@@ -1,0 +1,70 @@
+use burn::backend::Dispatch;
+use burn::tensor::Tensor;
+
+use super::direct::DirectConv3dOps;
+use crate::{Error, Result};
+
+/// 3D convolution (cross-correlation, groups 1, dilation 1), as `torch.nn.functional.conv3d`
+/// and `burn::tensor::module::conv3d` compute it:
+/// `out[b, o, z] = bias[o] + sum_{c, k} weight[o, c, k] * x[b, c, z * stride + k - padding]`,
+/// zero outside the volume.
+///
+/// On flex (f32) a direct kernel with its own backward (see the module docs); on the other
+/// backends burn's op.
+///
+/// # Shapes
+/// - x: `[batch, channels_in, d, h, w]`
+/// - weight: `[channels_out, channels_in, kd, kh, kw]`
+/// - bias: `[channels_out]`
+/// - output: `[batch, channels_out, (d + 2 p - kd) / s + 1, ...]`
+///
+/// # Errors
+/// [`Error::Shape`] when the channels differ, a stride is zero or the kernel does not fit the
+/// padded input.
+pub fn conv3d(
+    x: Tensor<5>,
+    weight: Tensor<5>,
+    bias: Option<Tensor<1>>,
+    stride: [usize; 3],
+    padding: [usize; 3],
+) -> Result<Tensor<5>> {
+    let [_, channels, d, h, w] = x.dims();
+    let [out_channels, weight_channels, kd, kh, kw] = weight.dims();
+    if weight_channels != channels {
+        return Err(Error::shape(
+            "conv3d",
+            format!(
+                "weight [O, C, kd, kh, kw] = {:?} expects {weight_channels} input channels, x {:?} has {channels}",
+                weight.dims(),
+                x.dims()
+            ),
+        ));
+    }
+    if let Some(bias) = &bias {
+        if bias.dims() != [out_channels] {
+            return Err(Error::shape("conv3d", format!("bias {:?}, expected [{out_channels}]", bias.dims())));
+        }
+    }
+    for (i, (size, kernel)) in [(d, kd), (h, kh), (w, kw)].into_iter().enumerate() {
+        if stride[i] == 0 || size == 0 || kernel == 0 || size + 2 * padding[i] < kernel {
+            return Err(Error::shape(
+                "conv3d",
+                format!(
+                    "kernel {:?}, stride {stride:?} and padding {padding:?} do not fit x {:?}",
+                    [kd, kh, kw],
+                    x.dims()
+                ),
+            ));
+        }
+    }
+    let out = Tensor::<5>::from_dispatch(<Dispatch as DirectConv3dOps>::direct_conv3d(
+        x.into_dispatch(),
+        weight.into_dispatch(),
+        stride,
+        padding,
+    ));
+    Ok(match bias {
+        Some(bias) => out + bias.reshape([1, out_channels, 1, 1, 1]),
+        None => out,
+    })
+}

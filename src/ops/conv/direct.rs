@@ -1,0 +1,357 @@
+//! The three primitives of a 3D convolution as a burn backend extension, so that the backward is
+//! the project's own: on flex (f32) the direct kernels of `deformnet-kernels`; on ndarray and
+//! wgpu burn's own ops (the same numbers, at burn's speed); under autodiff a backward that calls
+//! the other two primitives.
+//!
+//! With `A` the convolution `x -> conv3d(x, w)` (stride s, padding p, no bias):
+//! - [`DirectConv3dOps::direct_conv3d`]: `A x`
+//! - [`DirectConv3dOps::direct_conv3d_input_grad`]: `Aᵀ g`, the input gradient, which is also the
+//!   transposed convolution of `g` with `w`
+//! - [`DirectConv3dOps::direct_conv3d_weight_grad`]: `d <A x, g> / d w`
+
+// burn-ndarray is deprecated upstream; the project keeps it for numeric checks (the macro names it too).
+#![allow(deprecated)]
+
+use burn::backend::NdArray;
+use burn::backend::autodiff::Autodiff;
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::CheckpointStrategy;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::tensor::FloatTensor;
+use burn::backend::{Backend, Cube, Flex, TensorMetadata, backend_extension};
+use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
+use burn::tensor::{DType, TensorData};
+use deformnet_kernels::conv3d::{self as kernel, Geometry};
+
+/// See the module docs. Shapes: x `[b, c, d, h, w]`, weight `[o, c, kd, kh, kw]`, the output
+/// (and `grad`) `[b, o, do, ho, wo]`.
+#[backend_extension(Flex, NdArray, Cube, Autodiff)]
+pub trait DirectConv3dOps: Backend {
+    /// `A x`.
+    fn direct_conv3d(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self>;
+    /// `Aᵀ grad`, of shape `input` (the x that `A` takes).
+    fn direct_conv3d_input_grad(
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        input: [usize; 5],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self>;
+    /// `d <A x, grad> / d weight`, of shape `[o, c, kernel...]`.
+    fn direct_conv3d_weight_grad(
+        x: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        kernel: [usize; 3],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self>;
+}
+
+fn options(stride: [usize; 3], padding: [usize; 3]) -> ConvOptions<3> {
+    ConvOptions::new(stride, padding, [1; 3], 1)
+}
+
+/// burn's own ops, for the backends without a kernel here (and flex's other dtypes).
+mod burn_ops {
+    use super::*;
+
+    pub fn conv3d<B: Backend>(
+        x: FloatTensor<B>,
+        weight: FloatTensor<B>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<B> {
+        B::conv3d(x, weight, None, options(stride, padding))
+    }
+
+    pub fn input_grad<B: Backend>(
+        weight: FloatTensor<B>,
+        grad: FloatTensor<B>,
+        input: [usize; 5],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<B> {
+        let [_, _, kd, kh, kw] = weight.shape().dims();
+        let out = grad.shape().dims::<5>();
+        let kernel = [kd, kh, kw];
+        // The transposed convolution's size is (out - 1) s - 2 p + k; the rows a stride skipped
+        // at the end of x come back as padding_out.
+        let padding_out = [0, 1, 2].map(|i| input[i + 2] + 2 * padding[i] - ((out[i + 2] - 1) * stride[i] + kernel[i]));
+        B::conv_transpose3d(grad, weight, None, ConvTransposeOptions::new(stride, padding, padding_out, [1; 3], 1))
+    }
+
+    pub fn weight_grad<B: Backend>(
+        x: FloatTensor<B>,
+        grad: FloatTensor<B>,
+        kernel: [usize; 3],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<B> {
+        let [_, c, ..] = x.shape().dims::<5>();
+        let [_, o, ..] = grad.shape().dims::<5>();
+        let weight = B::float_zeros([o, c, kernel[0], kernel[1], kernel[2]].into(), &x.device(), x.dtype().into());
+        B::conv3d_weight_backward(x, weight, grad, options(stride, padding))
+    }
+}
+
+impl DirectConv3dOps for NdArray {
+    fn direct_conv3d(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::conv3d::<Self>(x, weight, stride, padding)
+    }
+    fn direct_conv3d_input_grad(
+        w: FloatTensor<Self>,
+        g: FloatTensor<Self>,
+        input: [usize; 5],
+        s: [usize; 3],
+        p: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::input_grad::<Self>(w, g, input, s, p)
+    }
+    fn direct_conv3d_weight_grad(
+        x: FloatTensor<Self>,
+        g: FloatTensor<Self>,
+        k: [usize; 3],
+        s: [usize; 3],
+        p: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::weight_grad::<Self>(x, g, k, s, p)
+    }
+}
+
+impl DirectConv3dOps for Cube {
+    fn direct_conv3d(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::conv3d::<Self>(x, weight, stride, padding)
+    }
+    fn direct_conv3d_input_grad(
+        w: FloatTensor<Self>,
+        g: FloatTensor<Self>,
+        input: [usize; 5],
+        s: [usize; 3],
+        p: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::input_grad::<Self>(w, g, input, s, p)
+    }
+    fn direct_conv3d_weight_grad(
+        x: FloatTensor<Self>,
+        g: FloatTensor<Self>,
+        k: [usize; 3],
+        s: [usize; 3],
+        p: [usize; 3],
+    ) -> FloatTensor<Self> {
+        burn_ops::weight_grad::<Self>(x, g, k, s, p)
+    }
+}
+
+/// A contiguous f32 copy (or view) of a flex tensor, or `None` for another dtype.
+fn f32_values(t: &FlexTensor) -> Option<TensorData> {
+    (t.dtype() == DType::F32).then(|| t.to_contiguous().into_data())
+}
+
+fn flex(values: Vec<f32>, shape: [usize; 5]) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape))
+}
+
+fn dims5(t: &FlexTensor) -> [usize; 5] {
+    t.shape().dims::<5>()
+}
+
+impl DirectConv3dOps for Flex {
+    fn direct_conv3d(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        let ([b, c, d, h, w], [o, _, kd, kh, kw]) = (dims5(&x), dims5(&weight));
+        let g = Geometry {
+            batch: b,
+            in_channels: c,
+            out_channels: o,
+            input: [d, h, w],
+            kernel: [kd, kh, kw],
+            stride,
+            padding,
+        };
+        match (f32_values(&x), f32_values(&weight), g.output()) {
+            (Some(xv), Some(wv), Some([od, oh, ow])) => {
+                let out = kernel::forward(&g, xv.as_slice::<f32>().expect("f32"), wv.as_slice::<f32>().expect("f32"));
+                flex(out, [b, o, od, oh, ow])
+            }
+            _ => burn_ops::conv3d::<Self>(x, weight, stride, padding),
+        }
+    }
+
+    fn direct_conv3d_input_grad(
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        input: [usize; 5],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        let ([o, c, kd, kh, kw], [b, ..]) = (dims5(&weight), dims5(&grad));
+        let g = Geometry {
+            batch: b,
+            in_channels: c,
+            out_channels: o,
+            input: [input[2], input[3], input[4]],
+            kernel: [kd, kh, kw],
+            stride,
+            padding,
+        };
+        match (f32_values(&weight), f32_values(&grad)) {
+            (Some(wv), Some(gv)) if g.output().is_some() => flex(
+                kernel::input_grad(&g, wv.as_slice::<f32>().expect("f32"), gv.as_slice::<f32>().expect("f32")),
+                input,
+            ),
+            _ => burn_ops::input_grad::<Self>(weight, grad, input, stride, padding),
+        }
+    }
+
+    fn direct_conv3d_weight_grad(
+        x: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        k: [usize; 3],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        let ([b, c, d, h, w], [_, o, ..]) = (dims5(&x), dims5(&grad));
+        let g = Geometry { batch: b, in_channels: c, out_channels: o, input: [d, h, w], kernel: k, stride, padding };
+        match (f32_values(&x), f32_values(&grad)) {
+            (Some(xv), Some(gv)) if g.output().is_some() => flex(
+                kernel::weight_grad(&g, xv.as_slice::<f32>().expect("f32"), gv.as_slice::<f32>().expect("f32")),
+                [o, c, k[0], k[1], k[2]],
+            ),
+            _ => burn_ops::weight_grad::<Self>(x, grad, k, stride, padding),
+        }
+    }
+}
+
+impl<B: Backend + DirectConv3dOps, C: CheckpointStrategy> DirectConv3dOps for Autodiff<B, C> {
+    fn direct_conv3d(
+        x: FloatTensor<Self>,
+        weight: FloatTensor<Self>,
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        #[derive(Debug)]
+        struct Conv;
+
+        impl<B: Backend + DirectConv3dOps> Backward<B, 2> for Conv {
+            type State = (FloatTensor<B>, FloatTensor<B>, [usize; 3], [usize; 3]);
+
+            fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
+                let [node_x, node_w] = ops.parents;
+                let grad = grads.consume::<B>(&ops.node);
+                let (x, weight, stride, padding) = ops.state;
+                let [_, _, kd, kh, kw] = weight.shape().dims::<5>();
+                if let Some(node) = node_x {
+                    let input = x.shape().dims::<5>();
+                    grads.register::<B>(
+                        node.id,
+                        B::direct_conv3d_input_grad(weight, grad.clone(), input, stride, padding),
+                    );
+                }
+                if let Some(node) = node_w {
+                    grads.register::<B>(node.id, B::direct_conv3d_weight_grad(x, grad, [kd, kh, kw], stride, padding));
+                }
+            }
+        }
+
+        let state = (x.primitive().clone(), weight.primitive().clone(), stride, padding);
+        match Conv.prepare::<C>([x.node(), weight.node()]).compute_bound().stateful() {
+            OpsKind::Tracked(prep) => {
+                let out = B::direct_conv3d(state.0.clone(), state.1.clone(), stride, padding);
+                prep.finish(state, out)
+            }
+            OpsKind::UnTracked(prep) => {
+                prep.finish(B::direct_conv3d(x.into_primitive(), weight.into_primitive(), stride, padding))
+            }
+        }
+    }
+
+    fn direct_conv3d_input_grad(
+        weight: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        input: [usize; 5],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        // Used as the transposed convolution's forward: y = Aᵀ grad. Its backward for an
+        // upstream G: d/d grad = A G, d/d weight = d <A G, grad> / d weight.
+        #[derive(Debug)]
+        struct Transposed;
+
+        impl<B: Backend + DirectConv3dOps> Backward<B, 2> for Transposed {
+            type State = (FloatTensor<B>, FloatTensor<B>, [usize; 3], [usize; 3]);
+
+            fn backward(self, ops: Ops<Self::State, 2>, grads: &mut Gradients, _: &mut Checkpointer) {
+                let [node_w, node_g] = ops.parents;
+                let upstream = grads.consume::<B>(&ops.node);
+                let (weight, grad, stride, padding) = ops.state;
+                let [_, _, kd, kh, kw] = weight.shape().dims::<5>();
+                if let Some(node) = node_w {
+                    grads.register::<B>(
+                        node.id,
+                        B::direct_conv3d_weight_grad(upstream.clone(), grad, [kd, kh, kw], stride, padding),
+                    );
+                }
+                if let Some(node) = node_g {
+                    grads.register::<B>(node.id, B::direct_conv3d(upstream, weight, stride, padding));
+                }
+            }
+        }
+
+        let state = (weight.primitive().clone(), grad.primitive().clone(), stride, padding);
+        match Transposed.prepare::<C>([weight.node(), grad.node()]).compute_bound().stateful() {
+            OpsKind::Tracked(prep) => {
+                let out = B::direct_conv3d_input_grad(state.0.clone(), state.1.clone(), input, stride, padding);
+                prep.finish(state, out)
+            }
+            OpsKind::UnTracked(prep) => prep.finish(B::direct_conv3d_input_grad(
+                weight.into_primitive(),
+                grad.into_primitive(),
+                input,
+                stride,
+                padding,
+            )),
+        }
+    }
+
+    fn direct_conv3d_weight_grad(
+        x: FloatTensor<Self>,
+        grad: FloatTensor<Self>,
+        k: [usize; 3],
+        stride: [usize; 3],
+        padding: [usize; 3],
+    ) -> FloatTensor<Self> {
+        // Only ever called inside a backward pass: no second-order graph.
+        #[derive(Debug)]
+        struct WeightGrad;
+
+        impl<B: Backend> Backward<B, 2> for WeightGrad {
+            type State = ();
+
+            fn backward(self, _: Ops<Self::State, 2>, _: &mut Gradients, _: &mut Checkpointer) {}
+        }
+
+        let out = B::direct_conv3d_weight_grad(x.primitive().clone(), grad.primitive().clone(), k, stride, padding);
+        WeightGrad.prepare::<C>([x.node(), grad.node()]).compute_bound().stateless(out)
+    }
+}

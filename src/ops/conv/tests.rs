@@ -1,0 +1,167 @@
+//! Against burn's own `conv3d` / `conv_transpose3d` (an independent implementation): forward and
+//! the gradients of x, weight and bias, on flex (the project's kernels) for the geometries DeformNet and the reference
+//! network use and a few odd ones.
+
+use burn::tensor::module::{conv_transpose3d as burn_conv_transpose3d, conv3d as burn_conv3d};
+use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
+use burn::tensor::{Device, Distribution, Tensor};
+
+use super::*;
+
+struct Grads {
+    out: Vec<f32>,
+    x: Vec<f32>,
+    w: Vec<f32>,
+    b: Vec<f32>,
+}
+
+fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
+    t.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 data")
+}
+
+/// Forward and the gradients of `sum(out * g)` for a fixed random `g`.
+fn run(
+    x: &Tensor<5>,
+    w: &Tensor<5>,
+    b: &Tensor<1>,
+    seed: u64,
+    op: impl Fn(Tensor<5>, Tensor<5>, Tensor<1>) -> Tensor<5>,
+) -> Grads {
+    let (x, w, b) = (x.clone().require_grad(), w.clone().require_grad(), b.clone().require_grad());
+    let out = op(x.clone(), w.clone(), b.clone());
+    let device = out.device();
+    device.seed(seed);
+    let g = Tensor::<5>::random(out.dims(), Distribution::Uniform(-1.0, 1.0), &device);
+    let grads = (out.clone() * g).sum().backward();
+    Grads {
+        out: values(out),
+        x: values(x.grad(&grads).expect("x grad")),
+        w: values(w.grad(&grads).expect("w grad")),
+        b: values(b.grad(&grads).expect("b grad")),
+    }
+}
+
+fn assert_close(what: &str, got: &[f32], want: &[f32]) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    let scale = want.iter().fold(0.0f32, |m, v| m.max(v.abs())).max(1e-6);
+    let worst = got.iter().zip(want).map(|(a, b)| (a - b).abs()).fold(0.0f32, f32::max);
+    assert!(worst <= 1e-5 * scale.max(1.0) * 10.0, "{what}: worst difference {worst} (scale {scale})");
+}
+
+fn compare(ours: Grads, burns: Grads, case: &str) {
+    assert_close(&format!("{case} output"), &ours.out, &burns.out);
+    assert_close(&format!("{case} d/dx"), &ours.x, &burns.x);
+    assert_close(&format!("{case} d/dweight"), &ours.w, &burns.w);
+    assert_close(&format!("{case} d/dbias"), &ours.b, &burns.b);
+}
+
+fn random<const D: usize>(dims: [usize; D], device: &Device) -> Tensor<D> {
+    Tensor::random(dims, Distribution::Uniform(-1.0, 1.0), device)
+}
+
+#[test]
+fn conv3d_matches_burn_forward_and_gradients() {
+    let device = Device::flex().autodiff();
+    device.seed(3);
+    // (x dims, out channels, kernel, stride, padding)
+    let cases: [([usize; 5], usize, [usize; 3], [usize; 3], [usize; 3]); 5] = [
+        ([2, 3, 8, 8, 8], 4, [3; 3], [1; 3], [1; 3]),          // decoder k3 s1 p1
+        ([2, 1, 8, 8, 8], 4, [3; 3], [2; 3], [1; 3]),          // encoder k3 s2 p1, one channel
+        ([2, 3, 8, 8, 8], 3, [4; 3], [4; 3], [0; 3]),          // the FFD head, kernel = stride
+        ([1, 2, 5, 6, 7], 3, [3, 2, 1], [1, 2, 3], [0, 1, 2]), // odd sizes, per-axis options
+        ([3, 2, 4, 4, 4], 2, [5; 3], [1; 3], [2; 3]),          // kernel wider than half the volume
+    ];
+    for (dims, out_channels, kernel, stride, padding) in cases {
+        let x = random(dims, &device);
+        let w = random([out_channels, dims[1], kernel[0], kernel[1], kernel[2]], &device);
+        let b = random([out_channels], &device);
+        let ours = run(&x, &w, &b, 9, |x, w, b| conv3d(x, w, Some(b), stride, padding).expect("valid shapes"));
+        let burns =
+            run(&x, &w, &b, 9, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 3], 1)));
+        compare(ours, burns, &format!("conv3d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
+    }
+}
+
+#[test]
+fn conv_transpose3d_matches_burn_forward_and_gradients() {
+    let device = Device::flex().autodiff();
+    device.seed(4);
+    // (x dims, out channels, kernel, stride, padding, padding_out)
+    let cases: [([usize; 5], usize, [usize; 3], [usize; 3], [usize; 3], [usize; 3]); 4] = [
+        ([2, 4, 4, 4, 4], 3, [4; 3], [2; 3], [1; 3], [0; 3]), // the U-Net's upsampling, k4 s2 p1
+        ([1, 2, 3, 4, 5], 2, [3; 3], [2; 3], [1; 3], [1; 3]), // with an extra output row
+        ([2, 3, 3, 3, 3], 2, [2, 3, 1], [1, 3, 2], [0, 1, 0], [0, 2, 1]),
+        ([1, 1, 2, 2, 2], 1, [3; 3], [1; 3], [0; 3], [0; 3]),
+    ];
+    for (dims, out_channels, kernel, stride, padding, padding_out) in cases {
+        let x = random(dims, &device);
+        let w = random([dims[1], out_channels, kernel[0], kernel[1], kernel[2]], &device);
+        let b = random([out_channels], &device);
+        let geometry = TransposeGeometry { stride, padding, padding_out };
+        let ours = run(&x, &w, &b, 5, |x, w, b| conv_transpose3d(x, w, Some(b), geometry).expect("valid shapes"));
+        let options = ConvTransposeOptions::new(stride, padding, padding_out, [1; 3], 1);
+        let burns = run(&x, &w, &b, 5, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
+        compare(ours, burns, &format!("conv_transpose3d {dims:?} {geometry:?}"));
+    }
+}
+
+/// The extension's other backends (burn's own ops behind it) and its autodiff glue there: one
+/// convolution and one transposed convolution on ndarray, and on wgpu where an adapter exists.
+#[test]
+fn other_backends_match_burn_forward_and_gradients() {
+    let mut devices = vec![Device::ndarray().autodiff()];
+    devices.extend(crate::backend::test_wgpu_device().map(|d| d.autodiff()));
+    for device in devices {
+        device.seed(6);
+        let x = random([2, 3, 6, 6, 6], &device);
+        let (w, b) = (random([4, 3, 3, 3, 3], &device), random([4], &device));
+        let ours = run(&x, &w, &b, 2, |x, w, b| conv3d(x, w, Some(b), [2; 3], [1; 3]).expect("valid shapes"));
+        let burns =
+            run(&x, &w, &b, 2, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new([2; 3], [1; 3], [1; 3], 1)));
+        compare(ours, burns, &format!("conv3d on {device:?}"));
+        let (w, b) = (random([3, 2, 4, 4, 4], &device), random([2], &device));
+        let geometry = TransposeGeometry { stride: [2; 3], padding: [1; 3], padding_out: [0; 3] };
+        let ours = run(&x, &w, &b, 3, |x, w, b| conv_transpose3d(x, w, Some(b), geometry).expect("valid shapes"));
+        let options = ConvTransposeOptions::new([2; 3], [1; 3], [0; 3], [1; 3], 1);
+        let burns = run(&x, &w, &b, 3, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
+        compare(ours, burns, &format!("conv_transpose3d on {device:?}"));
+    }
+}
+
+#[test]
+fn modules_run_through_the_fast_path_with_their_own_options() {
+    use burn::nn::PaddingConfig3d;
+    use burn::nn::conv::{Conv3dConfig, ConvTranspose3dConfig};
+    let device = Device::flex();
+    device.seed(5);
+    let x = random([2, 3, 6, 6, 6], &device);
+    let conv = Conv3dConfig::new([3, 4], [3; 3])
+        .with_stride([2; 3])
+        .with_padding(PaddingConfig3d::Explicit(1, 1, 1))
+        .init(&device);
+    assert_close("Conv3d module", &values(conv.forward_fast(x.clone())), &values(conv.forward(x.clone())));
+    let same = Conv3dConfig::new([3, 2], [3; 3]).with_padding(PaddingConfig3d::Same).init(&device);
+    assert_close("Conv3d, same padding", &values(same.forward_fast(x.clone())), &values(same.forward(x.clone())));
+    let up = ConvTranspose3dConfig::new([3, 2], [4; 3]).with_stride([2; 3]).with_padding([1; 3]).init(&device);
+    assert_close("ConvTranspose3d module", &values(up.forward_fast(x.clone())), &values(up.forward(x)));
+}
+
+#[test]
+fn mismatched_shapes_are_errors_naming_what_was_expected() {
+    let device = Device::flex();
+    let x = Tensor::<5>::zeros([1, 3, 4, 4, 4], &device);
+    let message =
+        conv3d(x.clone(), Tensor::zeros([2, 4, 3, 3, 3], &device), None, [1; 3], [1; 3]).unwrap_err().to_string();
+    assert!(message.contains("4 input channels") && message.contains("has 3"), "{message}");
+    let message =
+        conv3d(x.clone(), Tensor::zeros([2, 3, 7, 7, 7], &device), None, [1; 3], [1; 3]).unwrap_err().to_string();
+    assert!(message.contains("do not fit"), "{message}");
+    let message =
+        conv3d(x.clone(), Tensor::zeros([2, 3, 3, 3, 3], &device), Some(Tensor::zeros([3], &device)), [1; 3], [0; 3])
+            .unwrap_err()
+            .to_string();
+    assert!(message.contains("bias [3], expected [2]"), "{message}");
+    let geometry = TransposeGeometry { stride: [2; 3], padding: [0; 3], padding_out: [2; 3] };
+    let message = conv_transpose3d(x, Tensor::zeros([3, 2, 2, 2, 2], &device), None, geometry).unwrap_err().to_string();
+    assert!(message.contains("does not fit"), "{message}");
+}
