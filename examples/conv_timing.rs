@@ -1,5 +1,5 @@
 //! Times the 3D convolutions of DeformNet's `small` config and of the reference network, burn's
-//! op against `deformnet::ops::conv` (gather + GEMM), forward and forward + backward, flex,
+//! op against `deformnet::ops::conv` (the direct kernels of `deformnet-kernels`), forward and forward + backward, flex,
 //! batch 16: `cargo run --example conv_timing [-- FILTER]` (FILTER: a substring of the layer name;
 //! `CONV_TIMING_ONLY=ours` or `=burn` times one side only).
 

@@ -150,6 +150,8 @@ const LANES: usize = 8;
 const VOXELS: usize = 4;
 /// Input channels accumulated together in the weight gradient, sharing each gradient vector.
 const CHANNELS: usize = 4;
+/// Output voxels per tile of the weight gradient.
+const TILE: usize = 64;
 
 type Lanes = [f32; LANES];
 
@@ -158,10 +160,12 @@ fn lanes(s: &[f32], at: usize) -> &Lanes {
     s[at..at + LANES].try_into().expect("LANES values")
 }
 
+/// `acc += a * b`, fused: one `vfmadd` per 8 lanes under AVX2 + FMA, native on aarch64 (a CPU
+/// without FMA takes the slow but exact software path).
 #[inline(always)]
 fn fma(acc: &mut Lanes, a: f32, b: &Lanes) {
     for j in 0..LANES {
-        acc[j] += a * b[j];
+        acc[j] = a.mul_add(b[j], acc[j]);
     }
 }
 
@@ -204,10 +208,13 @@ fn forward_block<const N: usize>(
 ) -> [Lanes; N] {
     let mut acc = [[0.0f32; LANES]; N];
     for (k, &offset) in offsets.iter().enumerate() {
+        // Fixed-length rows, so that the loop over input channels needs no bounds checks.
+        let xs: [&[f32]; N] = std::array::from_fn(|v| &x[(rows[v] + offset) * c..][..c]);
+        let wk = &wt[k * c * o_pad..][..c * o_pad];
         for ic in 0..c {
-            let w = lanes(wt, (k * c + ic) * o_pad + chunk);
+            let w = lanes(wk, ic * o_pad + chunk);
             for v in 0..N {
-                fma(&mut acc[v], x[(rows[v] + offset) * c + ic], w);
+                fma(&mut acc[v], xs[v][ic], w);
             }
         }
     }
@@ -294,13 +301,14 @@ multiversion!(input_grad_item(
     for (z, &row) in rows.iter().enumerate() {
         let gs = &grad[z * o..][..o];
         for (k, &offset) in offsets.iter().enumerate() {
-            let dst = (row + offset) * c_pad;
+            let dst = &mut gx[(row + offset) * c_pad..][..c_pad];
+            let wk = &wt[k * o * c_pad..][..o * c_pad];
             for chunk in (0..c_pad).step_by(LANES) {
-                let mut acc = *lanes(gx, dst + chunk);
+                let mut acc = *lanes(dst, chunk);
                 for (oc, &gv) in gs.iter().enumerate() {
-                    fma(&mut acc, gv, lanes(wt, (k * o + oc) * c_pad + chunk));
+                    fma(&mut acc, gv, lanes(wk, oc * c_pad + chunk));
                 }
-                gx[dst + chunk..dst + chunk + LANES].copy_from_slice(&acc);
+                dst[chunk..chunk + LANES].copy_from_slice(&acc);
             }
         }
     }
@@ -375,6 +383,23 @@ multiversion!(weight_grad_item(
 ) {
     // acc: [taps, in, out (padded)]; x: one item's padded channels-last input (rows of c);
     // grad: its [voxels, o_pad].
+    // Tiles of output voxels, so that their gradient rows stay in L1 across the taps.
+    for (t, tile) in rows.chunks(TILE).enumerate() {
+        let grad = &grad[t * TILE * o_pad..][..tile.len() * o_pad];
+        weight_grad_tile(acc, x, grad, tile, offsets, c, o_pad);
+    }
+});
+
+#[inline(always)]
+fn weight_grad_tile(
+    acc: &mut [f32],
+    x: &[f32],
+    grad: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    c: usize,
+    o_pad: usize,
+) {
     for (k, &offset) in offsets.iter().enumerate() {
         for chunk in (0..o_pad).step_by(LANES) {
             let mut ic = 0;
@@ -396,7 +421,7 @@ multiversion!(weight_grad_item(
             }
         }
     }
-});
+}
 
 /// The gradient of [`forward`]'s output with respect to the weight, given x and the output's
 /// gradient `grad`; returns `[out, in, kd, kh, kw]`.

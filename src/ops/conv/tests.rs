@@ -4,7 +4,8 @@
 
 use burn::tensor::module::{conv_transpose3d as burn_conv_transpose3d, conv3d as burn_conv3d};
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
-use burn::tensor::{Device, Distribution, Tensor};
+use burn::tensor::{Device, Distribution, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
 
 use super::*;
 
@@ -29,9 +30,11 @@ fn run(
 ) -> Grads {
     let (x, w, b) = (x.clone().require_grad(), w.clone().require_grad(), b.clone().require_grad());
     let out = op(x.clone(), w.clone(), b.clone());
-    let device = out.device();
-    device.seed(seed);
-    let g = Tensor::<5>::random(out.dims(), Distribution::Uniform(-1.0, 1.0), &device);
+    // A local RNG: the backend's is global, and tests running beside this one draw from it.
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+    let n = out.dims().iter().product::<usize>();
+    let g = (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>();
+    let g = Tensor::<5>::from_data(TensorData::new(g, out.dims()), &out.device());
     let grads = (out.clone() * g).sum().backward();
     Grads {
         out: values(out),
@@ -109,6 +112,7 @@ fn conv_transpose3d_matches_burn_forward_and_gradients() {
 /// convolution and one transposed convolution on ndarray, and on wgpu where an adapter exists.
 #[test]
 fn other_backends_match_burn_forward_and_gradients() {
+    #[allow(deprecated)]
     let mut devices = vec![Device::ndarray().autodiff()];
     devices.extend(crate::backend::test_wgpu_device().map(|d| d.autodiff()));
     for device in devices {
