@@ -2,6 +2,9 @@
 //! backward, and a full Adam training step, plus one conv3d 16 -> 16 at 32^3 (k3 s1 p1, batch 4)
 //! forward + backward: `cargo run --example refnet_timing`. PyTorch's figures for the same
 //! network are in `tests/refdata/README.md` (2 threads: training step 141 ms, forward 23.1 ms).
+//! `-- full` times the full-width network (`net`, 3.68M parameters) on random inputs of the same
+//! sizes instead: training step at batch 16, forward at batch 16 without autodiff, inference at
+//! batch 1 (PyTorch: 1806, 41.9 ms at batch 1).
 //! Under the dev profile the dependencies (burn) are at opt-level 3, this crate at 1.
 
 #[path = "../benches/ops/timing.rs"]
@@ -15,6 +18,7 @@ use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use deformnet::geometry::vec3s_from_flat;
 use deformnet::io::{NpyArray, read_npy_f32};
 use deformnet::model::{ReferenceNetConfig, chamfer_deformation_loss};
+use deformnet::ops::conv::Conv3dFast;
 use deformnet::ops::ffd::FfdBasis;
 
 fn refdata(name: &str) -> deformnet::Result<NpyArray<f32>> {
@@ -31,6 +35,9 @@ fn main() -> deformnet::Result<()> {
     println!("flex, {} threads, {allocator}", deformnet::backend::cpu_threads());
     println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
     let device = Device::flex().autodiff();
+    if std::env::args().any(|a| a == "full") {
+        return full_width(&device);
+    }
     let net = ReferenceNetConfig::new(4).init(&device)?.load_torch_npz(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/refdata/netsmall_init_weights.npz"),
     )?;
@@ -65,10 +72,10 @@ fn main() -> deformnet::Result<()> {
     let random = |shape: [usize; 5]| Tensor::<5>::random(shape, Distribution::Uniform(-1.0, 1.0), &inner);
     let (d2, cat1, d1) = (random([4, 8, 16, 16, 16]), random([4, 8, 32, 32, 32]), random([4, 4, 32, 32, 32]));
     timing::time_case("    up1 ConvTranspose3d 8->4, 16^3 -> 32^3", 2, 20, 5.0, || {
-        let _ = plain.decoder.ups[2].forward(d2.clone()).into_data();
+        let _ = plain.decoder.ups[2].forward_fast(d2.clone()).into_data();
     });
     timing::time_case("    dec1 Conv3d 8->4 at 32^3", 2, 20, 5.0, || {
-        let _ = plain.decoder.convs[2].forward(cat1.clone()).into_data();
+        let _ = plain.decoder.convs[2].forward_fast(cat1.clone()).into_data();
     });
     timing::time_case("    head Conv3d 4->3 k8 s8, 32^3 -> 4^3", 2, 20, 5.0, || {
         let _ = plain.head.forward(d1.clone()).into_data();
@@ -93,8 +100,51 @@ fn main() -> deformnet::Result<()> {
     let conv = Conv3dConfig::new([16, 16], [3; 3]).with_padding(PaddingConfig3d::Explicit(1, 1, 1)).init(&device);
     let x = Tensor::<5>::random([4, 16, 32, 32, 32], Distribution::Uniform(-1.0, 1.0), &device).require_grad();
     timing::time_case("conv3d 16->16 32^3 k3 s1 B4 forward + backward", 2, 20, 15.0, || {
-        let grads = conv.forward(x.clone()).sum().backward();
+        let grads = conv.forward_fast(x.clone()).sum().backward();
         let _ = x.grad(&grads).expect("input gradient").into_data();
+    });
+    Ok(())
+}
+
+/// The full-width network on random inputs of the reference sizes.
+fn full_width(device: &Device) -> deformnet::Result<()> {
+    device.seed(0);
+    let net = ReferenceNetConfig::new(1).init(device)?;
+    let [_, c, h, w] = refdata("netsmall_img.npy")?.shape.try_into().expect("image [B, C, H, W]");
+    let g = refdata("netsmall_vox.npy")?.shape[2];
+    let n = refdata("netsmall_tmpl.npy")?.shape[1];
+    let inputs = |batch: usize, device: &Device| {
+        let image = Tensor::<4>::random([batch, c, h, w], Distribution::Normal(0.0, 1.0), device);
+        let voxels = Tensor::<5>::random([batch, 1, g, g, g], Distribution::Bernoulli(0.3), device);
+        (image, voxels)
+    };
+    let clouds: Vec<Vec<[f32; 3]>> = (0..16)
+        .map(|i| (0..n).map(|j| [0, 1, 2].map(|a| (((i * 7 + j * 3 + a) % 101) as f32 / 101.0) - 0.5)).collect())
+        .collect();
+    let refs: Vec<&[[f32; 3]]> = clouds.iter().map(Vec::as_slice).collect();
+    let basis = FfdBasis::from_templates(&refs, [3, 3, 3], device)?;
+    let target = Tensor::<3>::random([16, n, 3], Distribution::Uniform(-0.5, 0.5), device);
+    let (image, voxels) = inputs(16, device);
+    let mut optim = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
+    let mut model = Some(net.clone());
+    timing::time_case("net B16 training step (fwd, bwd, Adam)", 1, 5, 60.0, || {
+        let m = model.take().expect("model");
+        let out =
+            chamfer_deformation_loss(m.forward(image.clone(), voxels.clone()), &basis, target.clone()).expect("loss");
+        let grads = GradientsParams::from_grads(out.loss.backward(), &m);
+        let m = optim.step(5e-4, m, grads);
+        let _ = m.head.conv.weight.val().into_data();
+        model = Some(m);
+    });
+    let plain = net.valid();
+    let inner = device.clone().inner();
+    let (image, voxels) = inputs(16, &inner);
+    timing::time_case("net B16 forward, no autodiff", 1, 5, 30.0, || {
+        let _ = plain.forward(image.clone(), voxels.clone()).into_data();
+    });
+    let (image, voxels) = inputs(1, &inner);
+    timing::time_case("net B1 inference", 2, 20, 10.0, || {
+        let _ = plain.forward(image.clone(), voxels.clone()).into_data();
     });
     Ok(())
 }

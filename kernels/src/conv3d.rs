@@ -288,27 +288,65 @@ pub fn forward(g: &Geometry, x: &[f32], weight: &[f32]) -> Vec<f32> {
     to_channels_first(&out, g.batch, o, out_size, out_size, [0; 3], o)
 }
 
-multiversion!(input_grad_item(
+/// Per coordinate of one axis of x: the (tap, output coordinate) pairs whose window covers it,
+/// `o * stride + k - padding = i`, flattened with their start offsets (`starts[i]..starts[i + 1]`).
+fn covering(
+    size: usize,
+    out: usize,
+    kernel: usize,
+    stride: usize,
+    padding: usize,
+) -> (Vec<usize>, Vec<(usize, usize)>) {
+    let (mut starts, mut pairs) = (vec![0], Vec::new());
+    for i in 0..size {
+        for k in 0..kernel {
+            let shifted = i + padding;
+            if shifted >= k && (shifted - k).is_multiple_of(stride) && (shifted - k) / stride < out {
+                pairs.push((k, (shifted - k) / stride));
+            }
+        }
+        starts.push(pairs.len());
+    }
+    (starts, pairs)
+}
+
+multiversion!(input_grad_slab(
     gx: &mut [f32],
+    z: usize,
     grad: &[f32],
     wt: &[f32],
-    rows: &[usize],
-    offsets: &[usize],
-    o: usize,
+    axes: &[(Vec<usize>, Vec<(usize, usize)>); 3],
+    g: &Geometry,
     c_pad: usize
 ) {
-    // gx: one item's padded channels-last input gradient, rows of c_pad; grad: its [voxels, o].
-    for (z, &row) in rows.iter().enumerate() {
-        let gs = &grad[z * o..][..o];
-        for (k, &offset) in offsets.iter().enumerate() {
-            let dst = &mut gx[(row + offset) * c_pad..][..c_pad];
-            let wk = &wt[k * o * c_pad..][..o * c_pad];
+    // gx: the [h, w, c_pad] slab of x's gradient at depth z of one item; grad: the item's
+    // [do, ho, wo, o]. Every x voxel gathers from the output voxels whose taps read it, so the
+    // sums stay in registers and slabs are independent.
+    let o = g.out_channels;
+    let [_, oh, ow] = g.output().expect("valid geometry");
+    let [_, kh, kw] = g.kernel;
+    let [h, w] = [g.input[1], g.input[2]];
+    let pairs = |axis: usize, i: usize| {
+        let (starts, pairs) = &axes[axis];
+        &pairs[starts[i]..starts[i + 1]]
+    };
+    for y in 0..h {
+        for x in 0..w {
             for chunk in (0..c_pad).step_by(LANES) {
-                let mut acc = *lanes(dst, chunk);
-                for (oc, &gv) in gs.iter().enumerate() {
-                    fma(&mut acc, gv, lanes(wk, oc * c_pad + chunk));
+                let mut acc = [0.0f32; LANES];
+                for &(a, oz) in pairs(0, z) {
+                    for &(b, oy) in pairs(1, y) {
+                        for &(c, ox) in pairs(2, x) {
+                            let k = (a * kh + b) * kw + c;
+                            let gs = &grad[((oz * oh + oy) * ow + ox) * o..][..o];
+                            let wk = &wt[k * o * c_pad..][..o * c_pad];
+                            for (oc, &gv) in gs.iter().enumerate() {
+                                fma(&mut acc, gv, lanes(wk, oc * c_pad + chunk));
+                            }
+                        }
+                    }
                 }
-                dst[chunk..chunk + LANES].copy_from_slice(&acc);
+                gx[(y * w + x) * c_pad + chunk..][..LANES].copy_from_slice(&acc);
             }
         }
     }
@@ -336,16 +374,17 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
             }
         }
     }
-    let (rows, offsets) = (g.output_rows(), g.tap_offsets());
-    let padded = g.padded();
-    let item_padded = padded.iter().product::<usize>() * c_pad;
+    let axes = [0, 1, 2].map(|i| covering(g.input[i], out_size[i], g.kernel[i], g.stride[i], g.padding[i]));
+    let [d, h, w] = g.input;
     let item_grad = out_size.iter().product::<usize>() * o;
-    let mut gx = vec![0.0f32; g.batch * item_padded];
-    // One task per item: the taps of neighbouring output voxels overlap in the input.
-    gx.par_chunks_mut(item_padded).zip(grad_cl.par_chunks(item_grad)).for_each(|(gx, grad)| {
-        input_grad_item(gx, grad, &wt, &rows, &offsets, o, c_pad);
+    let mut gx = vec![0.0f32; g.batch * d * h * w * c_pad];
+    // One task per (item, z) slab of x: batch 1 (inference through a transposed convolution)
+    // uses every thread too.
+    gx.par_chunks_mut(h * w * c_pad).enumerate().for_each(|(task, gx)| {
+        let (b, z) = (task / d, task % d);
+        input_grad_slab(gx, z, &grad_cl[b * item_grad..][..item_grad], &wt, &axes, g, c_pad);
     });
-    to_channels_first(&gx, g.batch, c, g.input, padded, g.padding, c_pad)
+    to_channels_first(&gx, g.batch, c, g.input, g.input, [0; 3], c_pad)
 }
 
 /// `N` input channels from `ic` times one chunk of `LANES` output channels of one tap, summed
