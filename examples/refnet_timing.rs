@@ -17,7 +17,7 @@ use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use deformnet::geometry::vec3s_from_flat;
 use deformnet::io::{NpyArray, read_npy_f32};
-use deformnet::model::{ReferenceNetConfig, chamfer_deformation_loss};
+use deformnet::model::{ReferenceNet, ReferenceNetConfig, chamfer_deformation_loss};
 use deformnet::ops::conv::Conv3dFast;
 use deformnet::ops::ffd::FfdBasis;
 
@@ -84,18 +84,8 @@ fn main() -> deformnet::Result<()> {
     timing::time_case("netsmall B4 forward + loss + backward", 2, 20, 15.0, || {
         let _ = loss().expect("loss").loss.backward();
     });
-    let mut optim = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
-    let mut model = Some(net.clone());
-    timing::time_case("netsmall B4 training step (fwd, bwd, Adam)", 2, 20, 15.0, || {
-        let m = model.take().expect("model");
-        let out =
-            chamfer_deformation_loss(m.forward(image.clone(), voxels.clone()), &basis, target.clone()).expect("loss");
-        let grads = GradientsParams::from_grads(out.loss.backward(), &m);
-        let m = optim.step(5e-4, m, grads);
-        // Wait for the update: the next step would otherwise absorb it.
-        let _ = m.head.conv.weight.val().into_data();
-        model = Some(m);
-    });
+    let step = Step { image: image.clone(), voxels: voxels.clone(), basis: &basis, target: target.clone() };
+    step.time("netsmall B4 training step (fwd, bwd, Adam)", net.clone(), (2, 20, 15.0));
 
     let conv = Conv3dConfig::new([16, 16], [3; 3]).with_padding(PaddingConfig3d::Explicit(1, 1, 1)).init(&device);
     let x = Tensor::<5>::random([4, 16, 32, 32, 32], Distribution::Uniform(-1.0, 1.0), &device).require_grad();
@@ -104,6 +94,33 @@ fn main() -> deformnet::Result<()> {
         let _ = x.grad(&grads).expect("input gradient").into_data();
     });
     Ok(())
+}
+
+/// One training step's inputs: forward, Chamfer loss, backward, Adam (the paper's betas).
+struct Step<'a> {
+    image: Tensor<4>,
+    voxels: Tensor<5>,
+    basis: &'a FfdBasis,
+    target: Tensor<3>,
+}
+
+impl Step<'_> {
+    /// Times the step from `net`, each sample continuing from the last one's weights;
+    /// `(warm-up, samples, budget in s)` as `timing::time_case` takes them.
+    fn time(&self, name: &str, net: ReferenceNet, (warmup, samples, budget): (usize, usize, f64)) {
+        let mut optim = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
+        let mut model = Some(net);
+        timing::time_case(name, warmup, samples, budget, || {
+            let m = model.take().expect("model");
+            let offsets = m.forward(self.image.clone(), self.voxels.clone());
+            let out = chamfer_deformation_loss(offsets, self.basis, self.target.clone()).expect("loss");
+            let grads = GradientsParams::from_grads(out.loss.backward(), &m);
+            let m = optim.step(5e-4, m, grads);
+            // Wait for the update: the next step would otherwise absorb it.
+            let _ = m.head.conv.weight.val().into_data();
+            model = Some(m);
+        });
+    }
 }
 
 /// The full-width network on random inputs of the reference sizes.
@@ -125,17 +142,11 @@ fn full_width(device: &Device) -> deformnet::Result<()> {
     let basis = FfdBasis::from_templates(&refs, [3, 3, 3], device)?;
     let target = Tensor::<3>::random([16, n, 3], Distribution::Uniform(-0.5, 0.5), device);
     let (image, voxels) = inputs(16, device);
-    let mut optim = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
-    let mut model = Some(net.clone());
-    timing::time_case("net B16 training step (fwd, bwd, Adam)", 1, 5, 60.0, || {
-        let m = model.take().expect("model");
-        let out =
-            chamfer_deformation_loss(m.forward(image.clone(), voxels.clone()), &basis, target.clone()).expect("loss");
-        let grads = GradientsParams::from_grads(out.loss.backward(), &m);
-        let m = optim.step(5e-4, m, grads);
-        let _ = m.head.conv.weight.val().into_data();
-        model = Some(m);
-    });
+    Step { image, voxels, basis: &basis, target }.time(
+        "net B16 training step (fwd, bwd, Adam)",
+        net.clone(),
+        (1, 5, 60.0),
+    );
     let plain = net.valid();
     let inner = device.clone().inner();
     let (image, voxels) = inputs(16, &inner);

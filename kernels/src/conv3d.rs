@@ -80,6 +80,26 @@ impl Geometry {
     }
 }
 
+/// Calls `f(out, in, tap, index)` for every weight value, `index` its place in burn's
+/// `[out, in, kd, kh, kw]` layout.
+fn for_each_weight(g: &Geometry, mut f: impl FnMut(usize, usize, usize, usize)) {
+    let (c, taps) = (g.in_channels, g.taps());
+    for oc in 0..g.out_channels {
+        for ic in 0..c {
+            for k in 0..taps {
+                f(oc, ic, k, (oc * c + ic) * taps + k);
+            }
+        }
+    }
+}
+
+/// The weight in one of the kernels' layouts: `len` zeros, value `(out, in, tap)` at `at(out, in, tap)`.
+fn relayout_weight(g: &Geometry, weight: &[f32], len: usize, at: impl Fn(usize, usize, usize) -> usize) -> Vec<f32> {
+    let mut out = vec![0.0f32; len];
+    for_each_weight(g, |oc, ic, k, from| out[at(oc, ic, k)] = weight[from]);
+    out
+}
+
 /// Channels-first `[batch, channels, d, h, w]` to channels-last with `padding` zeros on every
 /// side: `[batch, d + 2p, h + 2p, w + 2p, stride]`, channels `0..channels` of each row of
 /// `stride >= channels` values filled (the rest zero).
@@ -267,14 +287,7 @@ pub fn forward(g: &Geometry, x: &[f32], weight: &[f32]) -> Vec<f32> {
     let o_pad = o.div_ceil(LANES) * LANES;
     let xp = pad_channels_last(x, g.batch, c, g.input, g.padding, c);
     // [taps, in, out (padded)]: the out channels of one (tap, in) pair contiguous.
-    let mut wt = vec![0.0f32; taps * c * o_pad];
-    for oc in 0..o {
-        for ic in 0..c {
-            for k in 0..taps {
-                wt[(k * c + ic) * o_pad + oc] = weight[(oc * c + ic) * taps + k];
-            }
-        }
-    }
+    let wt = relayout_weight(g, weight, taps * c * o_pad, |oc, ic, k| (k * c + ic) * o_pad + oc);
     let (rows, offsets) = (g.output_rows(), g.tap_offsets());
     let item = g.padded().iter().product::<usize>() * c;
     let [od, oh, ow] = out_size;
@@ -366,14 +379,7 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
     let c_pad = c.div_ceil(LANES) * LANES;
     let grad_cl = pad_channels_last(grad, g.batch, o, out_size, [0; 3], o);
     // [taps, out, in (padded)]: the in channels of one (tap, out) pair contiguous.
-    let mut wt = vec![0.0f32; taps * o * c_pad];
-    for oc in 0..o {
-        for ic in 0..c {
-            for k in 0..taps {
-                wt[(k * o + oc) * c_pad + ic] = weight[(oc * c + ic) * taps + k];
-            }
-        }
-    }
+    let wt = relayout_weight(g, weight, taps * o * c_pad, |oc, ic, k| (k * o + oc) * c_pad + ic);
     let axes = [0, 1, 2].map(|i| covering(g.input[i], out_size[i], g.kernel[i], g.stride[i], g.padding[i]));
     let [d, h, w] = g.input;
     let item_grad = out_size.iter().product::<usize>() * o;
@@ -498,12 +504,6 @@ pub fn weight_grad(g: &Geometry, x: &[f32], grad: &[f32]) -> Vec<f32> {
             },
         );
     let mut out = vec![0.0f32; nw];
-    for oc in 0..o {
-        for ic in 0..c {
-            for k in 0..taps {
-                out[(oc * c + ic) * taps + k] = acc[(k * c + ic) * o_pad + oc];
-            }
-        }
-    }
+    for_each_weight(g, |oc, ic, k, at| out[at] = acc[(k * c + ic) * o_pad + oc]);
     out
 }

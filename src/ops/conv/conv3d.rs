@@ -2,6 +2,7 @@ use burn::backend::Dispatch;
 use burn::tensor::Tensor;
 
 use super::direct::DirectConv3dOps;
+use super::{add_bias, check_bias, check_channels};
 use crate::{Error, Result};
 
 /// 3D convolution (cross-correlation, groups 1, dilation 1), as `torch.nn.functional.conv3d`
@@ -28,23 +29,10 @@ pub fn conv3d(
     stride: [usize; 3],
     padding: [usize; 3],
 ) -> Result<Tensor<5>> {
-    let [_, channels, d, h, w] = x.dims();
+    let [_, _, d, h, w] = x.dims();
     let [out_channels, weight_channels, kd, kh, kw] = weight.dims();
-    if weight_channels != channels {
-        return Err(Error::shape(
-            "conv3d",
-            format!(
-                "weight [O, C, kd, kh, kw] = {:?} expects {weight_channels} input channels, x {:?} has {channels}",
-                weight.dims(),
-                x.dims()
-            ),
-        ));
-    }
-    if let Some(bias) = &bias {
-        if bias.dims() != [out_channels] {
-            return Err(Error::shape("conv3d", format!("bias {:?}, expected [{out_channels}]", bias.dims())));
-        }
-    }
+    check_channels("conv3d", "[O, C, kd, kh, kw]", x.dims(), weight.dims(), weight_channels)?;
+    check_bias("conv3d", bias.as_ref(), out_channels)?;
     for (i, (size, kernel)) in [(d, kd), (h, kh), (w, kw)].into_iter().enumerate() {
         if stride[i] == 0 || size == 0 || kernel == 0 || size + 2 * padding[i] < kernel {
             return Err(Error::shape(
@@ -63,8 +51,5 @@ pub fn conv3d(
         stride,
         padding,
     ));
-    Ok(match bias {
-        Some(bias) => out + bias.reshape([1, out_channels, 1, 1, 1]),
-        None => out,
-    })
+    Ok(add_bias(out, bias))
 }

@@ -101,67 +101,50 @@ mod burn_ops {
     }
 }
 
-impl DirectConv3dOps for NdArray {
-    fn direct_conv3d(
-        x: FloatTensor<Self>,
-        weight: FloatTensor<Self>,
-        stride: [usize; 3],
-        padding: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::conv3d::<Self>(x, weight, stride, padding)
-    }
-    fn direct_conv3d_input_grad(
-        w: FloatTensor<Self>,
-        g: FloatTensor<Self>,
-        input: [usize; 5],
-        s: [usize; 3],
-        p: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::input_grad::<Self>(w, g, input, s, p)
-    }
-    fn direct_conv3d_weight_grad(
-        x: FloatTensor<Self>,
-        g: FloatTensor<Self>,
-        k: [usize; 3],
-        s: [usize; 3],
-        p: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::weight_grad::<Self>(x, g, k, s, p)
-    }
+/// The backends without a kernel here run burn's own ops.
+macro_rules! burn_ops_backend {
+    ($($backend:ty),*) => {$(
+        impl DirectConv3dOps for $backend {
+            fn direct_conv3d(
+                x: FloatTensor<Self>,
+                weight: FloatTensor<Self>,
+                stride: [usize; 3],
+                padding: [usize; 3],
+            ) -> FloatTensor<Self> {
+                burn_ops::conv3d::<Self>(x, weight, stride, padding)
+            }
+            fn direct_conv3d_input_grad(
+                weight: FloatTensor<Self>,
+                grad: FloatTensor<Self>,
+                input: [usize; 5],
+                stride: [usize; 3],
+                padding: [usize; 3],
+            ) -> FloatTensor<Self> {
+                burn_ops::input_grad::<Self>(weight, grad, input, stride, padding)
+            }
+            fn direct_conv3d_weight_grad(
+                x: FloatTensor<Self>,
+                grad: FloatTensor<Self>,
+                kernel: [usize; 3],
+                stride: [usize; 3],
+                padding: [usize; 3],
+            ) -> FloatTensor<Self> {
+                burn_ops::weight_grad::<Self>(x, grad, kernel, stride, padding)
+            }
+        }
+    )*};
 }
 
-impl DirectConv3dOps for Cube {
-    fn direct_conv3d(
-        x: FloatTensor<Self>,
-        weight: FloatTensor<Self>,
-        stride: [usize; 3],
-        padding: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::conv3d::<Self>(x, weight, stride, padding)
-    }
-    fn direct_conv3d_input_grad(
-        w: FloatTensor<Self>,
-        g: FloatTensor<Self>,
-        input: [usize; 5],
-        s: [usize; 3],
-        p: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::input_grad::<Self>(w, g, input, s, p)
-    }
-    fn direct_conv3d_weight_grad(
-        x: FloatTensor<Self>,
-        g: FloatTensor<Self>,
-        k: [usize; 3],
-        s: [usize; 3],
-        p: [usize; 3],
-    ) -> FloatTensor<Self> {
-        burn_ops::weight_grad::<Self>(x, g, k, s, p)
-    }
+burn_ops_backend!(NdArray, Cube);
+
+/// The flex tensor, contiguous, when it holds f32 (the kernels' type); `None` for another dtype.
+fn contiguous_f32(t: &FlexTensor) -> Option<FlexTensor> {
+    (t.dtype() == DType::F32).then(|| t.to_contiguous())
 }
 
-/// A contiguous f32 copy (or view) of a flex tensor, or `None` for another dtype.
-fn f32_values(t: &FlexTensor) -> Option<TensorData> {
-    (t.dtype() == DType::F32).then(|| t.to_contiguous().into_data())
+/// The values of a tensor [`contiguous_f32`] returned, without a copy.
+fn values(t: &FlexTensor) -> &[f32] {
+    t.as_slice::<f32>().expect("a contiguous f32 tensor")
 }
 
 fn flex(values: Vec<f32>, shape: [usize; 5]) -> FlexTensor {
@@ -172,6 +155,12 @@ fn dims5(t: &FlexTensor) -> [usize; 5] {
     t.shape().dims::<5>()
 }
 
+/// The kernels' geometry of the convolution of an x of dims `x` with a weight of dims `weight`.
+fn geometry(x: [usize; 5], weight: [usize; 5], stride: [usize; 3], padding: [usize; 3]) -> Geometry {
+    let ([batch, in_channels, d, h, w], [out_channels, _, kd, kh, kw]) = (x, weight);
+    Geometry { batch, in_channels, out_channels, input: [d, h, w], kernel: [kd, kh, kw], stride, padding }
+}
+
 impl DirectConv3dOps for Flex {
     fn direct_conv3d(
         x: FloatTensor<Self>,
@@ -179,20 +168,10 @@ impl DirectConv3dOps for Flex {
         stride: [usize; 3],
         padding: [usize; 3],
     ) -> FloatTensor<Self> {
-        let ([b, c, d, h, w], [o, _, kd, kh, kw]) = (dims5(&x), dims5(&weight));
-        let g = Geometry {
-            batch: b,
-            in_channels: c,
-            out_channels: o,
-            input: [d, h, w],
-            kernel: [kd, kh, kw],
-            stride,
-            padding,
-        };
-        match (f32_values(&x), f32_values(&weight), g.output()) {
+        let g = geometry(dims5(&x), dims5(&weight), stride, padding);
+        match (contiguous_f32(&x), contiguous_f32(&weight), g.output()) {
             (Some(xv), Some(wv), Some([od, oh, ow])) => {
-                let out = kernel::forward(&g, xv.as_slice::<f32>().expect("f32"), wv.as_slice::<f32>().expect("f32"));
-                flex(out, [b, o, od, oh, ow])
+                flex(kernel::forward(&g, values(&xv), values(&wv)), [g.batch, g.out_channels, od, oh, ow])
             }
             _ => burn_ops::conv3d::<Self>(x, weight, stride, padding),
         }
@@ -205,21 +184,11 @@ impl DirectConv3dOps for Flex {
         stride: [usize; 3],
         padding: [usize; 3],
     ) -> FloatTensor<Self> {
-        let ([o, c, kd, kh, kw], [b, ..]) = (dims5(&weight), dims5(&grad));
-        let g = Geometry {
-            batch: b,
-            in_channels: c,
-            out_channels: o,
-            input: [input[2], input[3], input[4]],
-            kernel: [kd, kh, kw],
-            stride,
-            padding,
-        };
-        match (f32_values(&weight), f32_values(&grad)) {
-            (Some(wv), Some(gv)) if g.output().is_some() => flex(
-                kernel::input_grad(&g, wv.as_slice::<f32>().expect("f32"), gv.as_slice::<f32>().expect("f32")),
-                input,
-            ),
+        let g = geometry(input, dims5(&weight), stride, padding);
+        match (contiguous_f32(&weight), contiguous_f32(&grad)) {
+            (Some(wv), Some(gv)) if g.output().is_some() => {
+                flex(kernel::input_grad(&g, values(&wv), values(&gv)), input)
+            }
             _ => burn_ops::input_grad::<Self>(weight, grad, input, stride, padding),
         }
     }
@@ -231,13 +200,13 @@ impl DirectConv3dOps for Flex {
         stride: [usize; 3],
         padding: [usize; 3],
     ) -> FloatTensor<Self> {
-        let ([b, c, d, h, w], [_, o, ..]) = (dims5(&x), dims5(&grad));
-        let g = Geometry { batch: b, in_channels: c, out_channels: o, input: [d, h, w], kernel: k, stride, padding };
-        match (f32_values(&x), f32_values(&grad)) {
-            (Some(xv), Some(gv)) if g.output().is_some() => flex(
-                kernel::weight_grad(&g, xv.as_slice::<f32>().expect("f32"), gv.as_slice::<f32>().expect("f32")),
-                [o, c, k[0], k[1], k[2]],
-            ),
+        let ([_, c, ..], [_, o, ..]) = (dims5(&x), dims5(&grad));
+        let weight = [o, c, k[0], k[1], k[2]];
+        let g = geometry(dims5(&x), weight, stride, padding);
+        match (contiguous_f32(&x), contiguous_f32(&grad)) {
+            (Some(xv), Some(gv)) if g.output().is_some() => {
+                flex(kernel::weight_grad(&g, values(&xv), values(&gv)), weight)
+            }
             _ => burn_ops::weight_grad::<Self>(x, grad, k, stride, padding),
         }
     }
@@ -274,11 +243,11 @@ impl<B: Backend + DirectConv3dOps, C: CheckpointStrategy> DirectConv3dOps for Au
             }
         }
 
-        let state = (x.primitive().clone(), weight.primitive().clone(), stride, padding);
         match Conv.prepare::<C>([x.node(), weight.node()]).compute_bound().stateful() {
             OpsKind::Tracked(prep) => {
-                let out = B::direct_conv3d(state.0.clone(), state.1.clone(), stride, padding);
-                prep.finish(state, out)
+                let (x, weight) = (x.into_primitive(), weight.into_primitive());
+                let out = B::direct_conv3d(x.clone(), weight.clone(), stride, padding);
+                prep.finish((x, weight, stride, padding), out)
             }
             OpsKind::UnTracked(prep) => {
                 prep.finish(B::direct_conv3d(x.into_primitive(), weight.into_primitive(), stride, padding))
@@ -318,11 +287,11 @@ impl<B: Backend + DirectConv3dOps, C: CheckpointStrategy> DirectConv3dOps for Au
             }
         }
 
-        let state = (weight.primitive().clone(), grad.primitive().clone(), stride, padding);
         match Transposed.prepare::<C>([weight.node(), grad.node()]).compute_bound().stateful() {
             OpsKind::Tracked(prep) => {
-                let out = B::direct_conv3d_input_grad(state.0.clone(), state.1.clone(), input, stride, padding);
-                prep.finish(state, out)
+                let (weight, grad) = (weight.into_primitive(), grad.into_primitive());
+                let out = B::direct_conv3d_input_grad(weight.clone(), grad.clone(), input, stride, padding);
+                prep.finish((weight, grad, stride, padding), out)
             }
             OpsKind::UnTracked(prep) => prep.finish(B::direct_conv3d_input_grad(
                 weight.into_primitive(),

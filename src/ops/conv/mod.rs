@@ -71,5 +71,42 @@ impl Conv3dFast for ConvTranspose3d {
 
 pub use transpose3d::TransposeGeometry;
 
+/// x's channels against the weight's (`layout` names the weight's dimensions in the message).
+fn check_channels(
+    op: &'static str,
+    layout: &str,
+    x: [usize; 5],
+    weight: [usize; 5],
+    weight_channels: usize,
+) -> crate::Result<()> {
+    if weight_channels == x[1] {
+        return Ok(());
+    }
+    Err(crate::Error::shape(
+        op,
+        format!("weight {layout} = {weight:?} expects {weight_channels} input channels, x {x:?} has {}", x[1]),
+    ))
+}
+
+fn check_bias(op: &'static str, bias: Option<&Tensor<1>>, out_channels: usize) -> crate::Result<()> {
+    match bias {
+        Some(bias) if bias.dims() != [out_channels] => {
+            Err(crate::Error::shape(op, format!("bias {:?}, expected [{out_channels}]", bias.dims())))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// `out + bias` over `[batch, channels, d, h, w]`.
+fn add_bias(out: Tensor<5>, bias: Option<Tensor<1>>) -> Tensor<5> {
+    match bias {
+        Some(bias) => {
+            let channels = bias.dims()[0];
+            out + bias.reshape([1, channels, 1, 1, 1])
+        }
+        None => out,
+    }
+}
+
 #[cfg(test)]
 mod tests;

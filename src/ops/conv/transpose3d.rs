@@ -2,6 +2,7 @@ use burn::backend::Dispatch;
 use burn::tensor::Tensor;
 
 use super::direct::DirectConv3dOps;
+use super::{add_bias, check_bias, check_channels};
 use crate::{Error, Result};
 
 /// Stride, padding and extra output size of a transposed 3D convolution, per axis (z, y, x).
@@ -36,23 +37,10 @@ pub fn conv_transpose3d(
     bias: Option<Tensor<1>>,
     geometry: TransposeGeometry,
 ) -> Result<Tensor<5>> {
-    let [batch, channels, d, h, w] = x.dims();
+    let [batch, _, d, h, w] = x.dims();
     let [weight_channels, out_channels, kd, kh, kw] = weight.dims();
-    if weight_channels != channels {
-        return Err(Error::shape(
-            "conv_transpose3d",
-            format!(
-                "weight [C, O, kd, kh, kw] = {:?} expects {weight_channels} input channels, x {:?} has {channels}",
-                weight.dims(),
-                x.dims()
-            ),
-        ));
-    }
-    if let Some(bias) = &bias {
-        if bias.dims() != [out_channels] {
-            return Err(Error::shape("conv_transpose3d", format!("bias {:?}, expected [{out_channels}]", bias.dims())));
-        }
-    }
+    check_channels("conv_transpose3d", "[C, O, kd, kh, kw]", x.dims(), weight.dims(), weight_channels)?;
+    check_bias("conv_transpose3d", bias.as_ref(), out_channels)?;
     let TransposeGeometry { stride, padding, padding_out } = geometry;
     let mut out_size = [0; 3];
     for (i, (size, kernel)) in [(d, kd), (h, kh), (w, kw)].into_iter().enumerate() {
@@ -76,8 +64,5 @@ pub fn conv_transpose3d(
         padding,
     );
     let out = Tensor::<5>::from_dispatch(out);
-    Ok(match bias {
-        Some(bias) => out + bias.reshape([1, out_channels, 1, 1, 1]),
-        None => out,
-    })
+    Ok(add_bias(out, bias))
 }
