@@ -2,9 +2,8 @@
 //! backward, and a full Adam training step, plus one conv3d 16 -> 16 at 32^3 (k3 s1 p1, batch 4)
 //! forward + backward: `cargo run --example refnet_timing`. PyTorch's figures for the same
 //! network are in `tests/refdata/README.md` (2 threads: training step 141 ms, forward 23.1 ms).
-//! `-- full` times the full-width network (`net`, 3.68M parameters) on random inputs of the same
-//! sizes instead: training step at batch 16, forward at batch 16 without autodiff, inference at
-//! batch 1 (PyTorch: 1806, 41.9 ms at batch 1).
+//! The full-width network (`net`, 3.68M parameters) is timed by `cargo bench --bench net --
+//! reference`, beside PyTorch by `benches/run.sh`.
 //! Under the dev profile the dependencies (burn) are at opt-level 3, this crate at 1.
 
 #[path = "../benches/ops/timing.rs"]
@@ -35,9 +34,6 @@ fn main() -> deformnet::Result<()> {
     println!("flex, {} threads, {allocator}", deformnet::backend::cpu_threads());
     println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
     let device = Device::flex().autodiff();
-    if std::env::args().any(|a| a == "full") {
-        return full_width(&device);
-    }
     let net = ReferenceNetConfig::new(4).init(&device)?.load_torch_npz(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/refdata/netsmall_init_weights.npz"),
     )?;
@@ -121,41 +117,4 @@ impl Step<'_> {
             model = Some(m);
         });
     }
-}
-
-/// The full-width network on random inputs of the reference sizes.
-fn full_width(device: &Device) -> deformnet::Result<()> {
-    device.seed(0);
-    let net = ReferenceNetConfig::new(1).init(device)?;
-    let [_, c, h, w] = refdata("netsmall_img.npy")?.shape.try_into().expect("image [B, C, H, W]");
-    let g = refdata("netsmall_vox.npy")?.shape[2];
-    let n = refdata("netsmall_tmpl.npy")?.shape[1];
-    let inputs = |batch: usize, device: &Device| {
-        let image = Tensor::<4>::random([batch, c, h, w], Distribution::Normal(0.0, 1.0), device);
-        let voxels = Tensor::<5>::random([batch, 1, g, g, g], Distribution::Bernoulli(0.3), device);
-        (image, voxels)
-    };
-    let clouds: Vec<Vec<[f32; 3]>> = (0..16)
-        .map(|i| (0..n).map(|j| [0, 1, 2].map(|a| (((i * 7 + j * 3 + a) % 101) as f32 / 101.0) - 0.5)).collect())
-        .collect();
-    let refs: Vec<&[[f32; 3]]> = clouds.iter().map(Vec::as_slice).collect();
-    let basis = FfdBasis::from_templates(&refs, [3, 3, 3], device)?;
-    let target = Tensor::<3>::random([16, n, 3], Distribution::Uniform(-0.5, 0.5), device);
-    let (image, voxels) = inputs(16, device);
-    Step { image, voxels, basis: &basis, target }.time(
-        "net B16 training step (fwd, bwd, Adam)",
-        net.clone(),
-        (1, 5, 60.0),
-    );
-    let plain = net.valid();
-    let inner = device.clone().inner();
-    let (image, voxels) = inputs(16, &inner);
-    timing::time_case("net B16 forward, no autodiff", 1, 5, 30.0, || {
-        let _ = plain.forward(image.clone(), voxels.clone()).into_data();
-    });
-    let (image, voxels) = inputs(1, &inner);
-    timing::time_case("net B1 inference", 2, 20, 10.0, || {
-        let _ = plain.forward(image.clone(), voxels.clone()).into_data();
-    });
-    Ok(())
 }

@@ -1,5 +1,5 @@
-//! The retrieval commands end to end on a tiny dataset: `train-retrieval` (and `--resume`),
-//! `index`, `retrieve` and `eval-retrieval`. `retrieve`'s ranking is checked against cosines
+//! The retrieval commands end to end on a tiny dataset: `train-retrieval` (and `--resume`,
+//! `--cache`), `index` (and `--cache`), `retrieve` and `eval-retrieval`. `retrieve`'s ranking is checked against cosines
 //! computed here from the index's keys and the image's embedding; bad inputs are clear errors.
 
 use std::path::{Path, PathBuf};
@@ -34,6 +34,28 @@ fn train_index_retrieve_and_evaluate() {
         let common = ["--batch-shapes", "2", "--views-per-shape", "2", "--eval-every", "2", "--checkpoint-every", "2"];
         ok(&[&["train-retrieval"][..], &data, &common, extra].concat());
     };
+    // A cache missing one train shape: `--cache` trains and indexes without it.
+    let cache = d.join("cache");
+    ok(&[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "64", "--dense-points", "128"]].concat());
+    let car = deformnet::data::Category::Car.synset();
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(cache.join(car)).unwrap().flatten().map(|e| e.path()).collect();
+    entries.sort();
+    let dropped = entries[0].file_stem().unwrap().to_str().unwrap().to_string();
+    std::fs::remove_file(&entries[0]).unwrap();
+    let with_cache = d.join("retrieval-cached");
+    let stdout = ok(&[
+        &["train-retrieval"][..],
+        &data,
+        &["--batch-shapes", "2", "--views-per-shape", "2"],
+        &["--steps", "1", "--cache", path(&cache), "--out", path(&with_cache)],
+    ]
+    .concat());
+    assert!(stdout.contains("training on 7 shapes"), "{stdout}");
+    ok(&[&["index", "--checkpoint", path(&with_cache), "--cache", path(&cache)][..], &data].concat());
+    let cached = RetrievalIndex::load(&with_cache).unwrap();
+    assert_eq!(cached.len(), 7, "the 8 train shapes but the one not in the cache");
+    assert!(cached.shapes().iter().all(|k| k.id != dropped), "{dropped} is not in the cache");
+
     train(&["--steps", "3", "--out", path(&runs)]);
     let state: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(runs.join("train_state.json")).unwrap()).unwrap();
@@ -46,6 +68,7 @@ fn train_index_retrieve_and_evaluate() {
     ok(&[&["index", "--checkpoint", path(&runs)][..], &data].concat());
     let index = RetrievalIndex::load(&runs).unwrap();
     assert_eq!(index.len(), 8, "the train split: 4 of 5 shapes in each of 2 categories");
+    assert!(index.shapes().iter().any(|k| k.id == dropped), "{dropped} is a train shape");
 
     // retrieve: the ranking of cosines between the image's embedding and each key.
     let image = first_rendering(&synth, deformnet::data::Category::Car.synset());

@@ -1,5 +1,9 @@
-//! A small timing loop: warm up, then report the median and minimum wall time.
+//! A small timing loop: warm up, then report the median, minimum and maximum wall time.
+//!
+//! With `DEFORMNET_BENCH_JSON=FILE` every case is also appended to FILE as one JSON line
+//! (`benches/run.sh` reads them to write the tables of `benches/README.md`).
 
+use std::io::Write;
 use std::time::Instant;
 
 /// The steady-state allocator settings of a training process, for every case alike; see
@@ -9,6 +13,14 @@ pub fn steady_state_allocator() -> &'static str {
         return "glibc defaults";
     }
     deformnet::backend::pin_allocator_thresholds()
+}
+
+/// Peak resident memory of this process so far (`VmHWM`), in MiB; `None` off Linux.
+pub fn peak_rss_mib() -> Option<f64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib / 1024.0)
 }
 
 /// Times `f` (after `warmup` untimed calls) until `iters` samples or `budget_s` seconds,
@@ -30,5 +42,30 @@ pub fn time_case(name: &str, warmup: usize, iters: usize, budget_s: f64, mut f: 
     samples.sort_by(f64::total_cmp);
     let median = samples[samples.len() / 2];
     println!("{:<52} {:>10.3} {:>10.3} {:>10}", name, median, samples[0], samples.len());
+    record(name, median, samples[0], samples[samples.len() - 1], samples.len());
     median
+}
+
+/// Appends the case to `DEFORMNET_BENCH_JSON` when it is set.
+fn record(name: &str, median: f64, min: f64, max: f64, samples: usize) {
+    let Some(path) = std::env::var_os("DEFORMNET_BENCH_JSON") else {
+        return;
+    };
+    let line = serde_json::json!({
+        "case": name,
+        "median_ms": median,
+        "min_ms": min,
+        "max_ms": max,
+        "samples": samples,
+        "threads": deformnet::backend::cpu_threads(),
+        "profile": if cfg!(debug_assertions) { "dev" } else { "release" },
+        "peak_rss_mib": peak_rss_mib(),
+        // The peak is the case's own only when the case ran in a process of its own (benches/net.rs).
+        "own_process": std::env::var_os("DEFORMNET_BENCH_OWN_PROCESS").is_some(),
+    });
+    let written =
+        std::fs::OpenOptions::new().create(true).append(true).open(&path).and_then(|mut f| writeln!(f, "{line}"));
+    if let Err(e) = written {
+        eprintln!("cannot append to {}: {e}", path.to_string_lossy());
+    }
 }

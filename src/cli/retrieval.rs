@@ -1,11 +1,14 @@
 //! `deformnet train-retrieval`, `index` and `retrieve`: the retrieval embedding, the shape
 //! index and queries.
 
+use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::ValueEnum;
-use deformnet::data::{IndexOptions, ShapeIndex, ShapeRecord, Split, Subset, summarize_skipped};
+use deformnet::data::batch::TemplatePool;
+use deformnet::data::cache::ShapeCache;
+use deformnet::data::{IndexOptions, ShapeIndex, ShapeKey, ShapeRecord, Split, Subset, summarize_skipped};
 use deformnet::model::embedding::EmbeddingNetConfig;
 use deformnet::progress::Progress;
 use deformnet::render::R2N2_IMAGE_SIZE;
@@ -73,9 +76,20 @@ pub struct TrainRetrievalArgs {
     /// Stop (with a checkpoint, resumable) after this many minutes.
     #[arg(long)]
     pub max_minutes: Option<f64>,
-    /// Train on the renderings as they are (no colour, background, crop or blur changes).
+    /// Train on the renderings as they are (no colour, light, background, crop or blur changes).
     #[arg(long)]
     pub no_augment: bool,
+    /// Weight of an auxiliary category classifier's cross-entropy beside the metric loss
+    /// (it keeps categories apart when the look changes); 0: the metric loss alone, as in the paper.
+    #[arg(long, default_value_t = 0.5)]
+    pub category_weight: f64,
+    /// Chance that an augmented view is relit (its shading remapped by a random tone curve).
+    #[arg(long, default_value_t = AugmentConfig::default().relight)]
+    pub relight: f32,
+    /// Only shapes this cache (`deformnet prepare`) holds: the embedding then learns the shapes
+    /// that `train` can use as templates.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
 }
 
 fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
@@ -117,6 +131,25 @@ fn load_views(records: &[&ShapeRecord], side: Option<u32>, bar: &Bar) -> ViewSet
     views
 }
 
+/// The `records` that the cache in `dir` holds (all of them without a cache); the others are
+/// reported as skipped.
+fn keep_cached<'a>(records: Vec<&'a ShapeRecord>, dir: Option<&Path>) -> Result<Vec<&'a ShapeRecord>> {
+    let Some(dir) = dir else {
+        return Ok(records);
+    };
+    let cache = ShapeCache::open(dir)?;
+    let (pool, skipped) = TemplatePool::cached(&records, &cache);
+    for line in summarize_skipped(&skipped, 10) {
+        eprintln!("skipped {line}");
+    }
+    let held: HashSet<&ShapeKey> = pool.keys().iter().collect();
+    let kept: Vec<&ShapeRecord> = records.into_iter().filter(|r| held.contains(&r.key)).collect();
+    if kept.is_empty() {
+        return Err(Error::InvalidArgument(format!("none of the selected shapes is in the cache {}", dir.display())));
+    }
+    Ok(kept)
+}
+
 /// Every `n`-th record so that about `count` remain, spread over the (sorted) categories.
 pub(super) fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
     let stride = records.len().div_ceil(count.max(1)).max(1);
@@ -134,7 +167,12 @@ pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
     let mut config = match start {
         Start::Resume => read_state(&run.join(TRAIN_STATE_FILE))?.config,
         Start::Fresh => {
-            let mut c = RetrievalTrainConfig::new(net_config(&a.config)?, a.steps);
+            let mut net = net_config(&a.config)?;
+            if a.category_weight > 0.0 {
+                net.categories = Some(net.categories.unwrap_or(deformnet::data::Category::ALL.len()));
+            }
+            let mut c = RetrievalTrainConfig::new(net, a.steps);
+            c.category_weight = a.category_weight;
             c.loss = match a.loss {
                 LossArg::Lifted => MetricLoss::LiftedStructured { margin: a.margin },
                 LossArg::Triplet => MetricLoss::Triplet { margin: a.margin },
@@ -145,6 +183,7 @@ pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
             c.seed = a.seed;
             c.eval_every = a.eval_every;
             c.checkpoint_every = a.checkpoint_every;
+            c.augment.relight = a.relight;
             if a.no_augment {
                 c.augment = AugmentConfig::none();
             }
@@ -156,7 +195,8 @@ pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
     let (index, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
     // Training views are kept at 1.5x the input side: room for the crop, a fraction of the memory.
     let side = (config.net.input_size() as u32 * 3 / 2).min(R2N2_IMAGE_SIZE);
-    let train_views = load_views(&split.select(&index, Subset::Train), Some(side), &bar);
+    let train_records = keep_cached(split.select(&index, Subset::Train), a.cache.as_deref())?;
+    let train_views = load_views(&train_records, Some(side), &bar);
     let heldout = load_views(&spread(split.select(&index, Subset::Test), a.heldout_shapes), Some(side), &bar);
     println!(
         "training on {} shapes ({} views), recall on {} held-out shapes; run {}",
@@ -192,6 +232,10 @@ pub struct IndexArgs {
     /// Folder for the index files (default: the checkpoint folder).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Only shapes this cache (`deformnet prepare`) holds, so that every retrieved template can
+    /// be read by `train`.
+    #[arg(long)]
+    pub cache: Option<PathBuf>,
 }
 
 /// Embeds every view of `records` and builds the index of their shapes.
@@ -216,6 +260,7 @@ pub fn index(global: &GlobalArgs, a: IndexArgs) -> Result<()> {
         "all" => shapes.records().iter().collect(),
         s => split.select(&shapes, s.parse::<Subset>()?),
     };
+    let records = keep_cached(records, a.cache.as_deref())?;
     let t = Instant::now();
     let index = build_index(&embedder, &records, &bar)?;
     let out = a.out.unwrap_or(a.checkpoint);

@@ -21,17 +21,42 @@ pub struct AugmentConfig {
     pub background: f32,
     /// Gaussian blur with a sigma uniform in `[0, blur_sigma]`, half of the time.
     pub blur_sigma: f32,
+    /// Chance of another light: the object's shading remapped by a random tone curve (see
+    /// [`Look::shading`]). Runs saved before it existed read 0.
+    #[serde(default)]
+    pub relight: f32,
 }
 
 impl Default for AugmentConfig {
     fn default() -> Self {
-        AugmentConfig { crop_min: 0.85, jitter: 0.35, recolor: 0.7, background: 0.9, blur_sigma: 1.2 }
+        AugmentConfig { crop_min: 0.85, jitter: 0.35, recolor: 0.7, background: 0.9, blur_sigma: 1.2, relight: 0.6 }
     }
 }
 
 impl AugmentConfig {
+    /// Chances in `[0, 1]`, `crop_min` in `(0, 1]`, amplitudes finite and not negative.
+    pub fn validate(&self) -> crate::Result<()> {
+        let chances = [("recolor", self.recolor), ("background", self.background), ("relight", self.relight)];
+        for (name, p) in chances {
+            if !(0.0..=1.0).contains(&p) {
+                return Err(crate::Error::InvalidArgument(format!(
+                    "augmentation {name} is a chance in [0, 1], got {p}"
+                )));
+            }
+        }
+        if !(self.crop_min > 0.0 && self.crop_min <= 1.0) {
+            return Err(crate::Error::InvalidArgument(format!("crop_min must be in (0, 1], got {}", self.crop_min)));
+        }
+        for (name, v) in [("jitter", self.jitter), ("blur_sigma", self.blur_sigma)] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(crate::Error::InvalidArgument(format!("augmentation {name} must be 0 or more, got {v}")));
+            }
+        }
+        Ok(())
+    }
+
     pub fn none() -> Self {
-        AugmentConfig { crop_min: 1.0, jitter: 0.0, recolor: 0.0, background: 0.0, blur_sigma: 0.0 }
+        AugmentConfig { crop_min: 1.0, jitter: 0.0, recolor: 0.0, background: 0.0, blur_sigma: 0.0, relight: 0.0 }
     }
 }
 
@@ -98,8 +123,15 @@ pub fn augment(image: &RgbaImage, config: &AugmentConfig, rng: &mut impl Rng) ->
         saturation: 1.0 + u(2.0 * j),
         gains: [1.0 + u(j * 0.5), 1.0 + u(j * 0.5), 1.0 + u(j * 0.5)],
         recolor: None,
+        shading: None,
     };
-    let look = Look { recolor: rng.random_bool(f64::from(config.recolor)).then(|| random_colour(rng)), ..look };
+    let look = Look {
+        recolor: rng.random_bool(f64::from(config.recolor)).then(|| random_colour(rng)),
+        // No draw at all when off, so runs made before relighting existed draw the same images.
+        shading: (config.relight > 0.0 && rng.random_bool(f64::from(config.relight)))
+            .then(|| std::array::from_fn(|_| rng.random_range(0.05..1.0))),
+        ..look
+    };
     let backdrop = if rng.random_bool(f64::from(config.background)) {
         match rng.random_range(0..3) {
             0 => Backdrop::Plain(random_colour(rng)),
@@ -126,10 +158,25 @@ pub struct Look {
     pub gains: [f32; 3],
     /// Repaint in this colour, keeping the shading (the grey level).
     pub recolor: Option<[u8; 3]>,
+    /// Another light, in 2D: the grey level `g` of each object pixel becomes `curve(g)`, the
+    /// piecewise-linear curve through these values at `g = 0, 1/3, 2/3, 1` (it need not be
+    /// monotone, so faces that were lit can turn dark), and the pixel's colour is scaled to it.
+    pub shading: Option<[f32; 4]>,
 }
 
 impl Look {
-    pub const IDENTITY: Look = Look { brightness: 0.0, contrast: 1.0, saturation: 1.0, gains: [1.0; 3], recolor: None };
+    pub const IDENTITY: Look =
+        Look { brightness: 0.0, contrast: 1.0, saturation: 1.0, gains: [1.0; 3], recolor: None, shading: None };
+
+    /// The grey level `g` (0..1) under [`Look::shading`].
+    fn shade(&self, g: f32) -> f32 {
+        let Some(k) = self.shading else {
+            return g;
+        };
+        let t = g.clamp(0.0, 1.0) * 3.0;
+        let i = (t.floor() as usize).min(2);
+        k[i] + (k[i + 1] - k[i]) * (t - i as f32)
+    }
 }
 
 /// `image`'s object recoloured by `look`, over `backdrop`, blurred by `sigma` (0: none).
@@ -139,9 +186,15 @@ pub fn restyle(image: &RgbaImage, look: &Look, backdrop: &Backdrop, sigma: f32) 
     for (x, y, p) in image.enumerate_pixels() {
         let c = p.0.map(|v| f32::from(v) / 255.0);
         let grey = 0.299 * c[0] + 0.587 * c[1] + 0.114 * c[2];
+        let shaded = look.shade(grey);
         let base: [f32; 3] = match look.recolor {
             // Shading kept: the colour scaled by the grey level relative to a lit mid grey.
-            Some(col) => col.map(|v| f32::from(v) / 255.0 * (grey * 1.6).min(1.4)),
+            Some(col) => col.map(|v| f32::from(v) / 255.0 * (shaded * 1.6).min(1.4)),
+            // The ratio is bounded so that near-black pixels do not turn into noise.
+            None if look.shading.is_some() => {
+                let r = (shaded / grey.max(1e-3)).min(4.0);
+                [c[0] * r, c[1] * r, c[2] * r]
+            }
             None => [c[0], c[1], c[2]],
         };
         let g = 0.299 * base[0] + 0.587 * base[1] + 0.114 * base[2];
@@ -192,10 +245,33 @@ mod tests {
         }
     }
 
+    /// The tone curve by hand: a mid grey (level 0.502, on the middle segment of the knots)
+    /// and a dark red (grey level 0.089, on the first segment) scaled to their new levels.
+    #[test]
+    fn relighting_follows_the_tone_curve() {
+        let im =
+            RgbaImage::from_fn(2, 1, |x, _| if x == 0 { Rgba([128, 128, 128, 255]) } else { Rgba([76, 0, 0, 255]) });
+        let look = Look { shading: Some([0.1, 0.2, 0.9, 1.0]), ..Look::IDENTITY };
+        let out = restyle(&im, &look, &Backdrop::Plain([0; 3]), 0.0);
+        let g0 = 128.0 / 255.0;
+        let want0 = g0 * (0.2 + 0.7 * (g0 * 3.0 - 1.0)) / g0 * 255.0;
+        assert!((f32::from(out.get_pixel(0, 0)[0]) - want0).abs() <= 0.5, "{:?} vs {want0}", out.get_pixel(0, 0));
+        let (r, g) = (76.0f32 / 255.0, 0.299f32 * 76.0 / 255.0);
+        let want1 = (r * (0.1 + 0.1 * g * 3.0) / g * 255.0).min(255.0);
+        let p = out.get_pixel(1, 0);
+        assert!((f32::from(p[0]) - want1).abs() <= 0.5 && p[1] == 0 && p[2] == 0, "{p:?} vs {want1}");
+        // Without a curve the pixels are unchanged.
+        let same = restyle(&im, &Look::IDENTITY, &Backdrop::Plain([0; 3]), 0.0);
+        assert_eq!(same.get_pixel(0, 0).0, [128, 128, 128, 255]);
+    }
+
     #[test]
     fn augmentation_is_opaque_seeded_and_keeps_the_object_inside_the_backdrop() {
         let im = disc();
         let config = AugmentConfig::default();
+        assert!(config.validate().is_ok() && AugmentConfig::none().validate().is_ok());
+        let bad = AugmentConfig { relight: 1.5, ..config };
+        assert!(bad.validate().unwrap_err().to_string().contains("relight"));
         let a = augment(&im, &config, &mut ChaCha8Rng::seed_from_u64(5));
         let b = augment(&im, &config, &mut ChaCha8Rng::seed_from_u64(5));
         assert_eq!(a, b);

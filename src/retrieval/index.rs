@@ -1,15 +1,19 @@
 //! The shape index: one key per shape, the normalized mean of its views' embeddings.
 //!
 //! On disk, beside the checkpoint, two files written atomically:
-//! - `retrieval_index.npy`: float32 `[shapes, dim]`, the keys in index order;
-//! - `retrieval_index.json`: `{"format": "deformnet-retrieval-index", "version": 1, "dim",
+//! - `retrieval_index.bpk`: the keys, float32 `[shapes, dim]` in index order, as the tensor
+//!   `keys` of a burnpack file (burn-store);
+//! - `retrieval_index.json`: `{"format": "deformnet-retrieval-index", "version": 2, "dim",
 //!   "count", "config": <EmbeddingNetConfig>, "shapes": [[synset, id], ...]}` in key order.
 //!
-//! Keys are host data, so an index loads on any backend.
+//! Version 1 indexes (keys in `retrieval_index.npy`) still load. Keys are searched as host
+//! data, so an index loads the same whatever backend the embedding network runs on.
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
+use burn::module::Param;
+use burn::prelude::*;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
@@ -17,10 +21,18 @@ use crate::data::{Category, ShapeKey};
 use crate::model::embedding::EmbeddingNetConfig;
 use crate::{Error, Result};
 
-pub const INDEX_KEYS_FILE: &str = "retrieval_index.npy";
+pub const INDEX_KEYS_FILE: &str = "retrieval_index.bpk";
 pub const INDEX_META_FILE: &str = "retrieval_index.json";
+/// Where version 1 kept the keys.
+const LEGACY_KEYS_FILE: &str = "retrieval_index.npy";
 const FORMAT: &str = "deformnet-retrieval-index";
-const VERSION: u32 = 1;
+const VERSION: u32 = 2;
+
+/// The keys as a module, so that burn-store writes and checks them.
+#[derive(Module, Debug)]
+struct StoredKeys {
+    keys: Param<Tensor<2>>,
+}
 
 /// One retrieved shape.
 #[derive(Debug, Clone, PartialEq)]
@@ -185,11 +197,14 @@ impl RetrievalIndex {
         dir.join(INDEX_META_FILE)
     }
 
-    /// Writes the two files into `dir` (keys first; the metadata, written last, names the count).
+    /// Writes the two files into `dir` (keys first; the metadata, written last, names the count
+    /// and the version), then removes a version 1 key file left there.
     pub fn save(&self, dir: impl AsRef<Path>) -> Result<()> {
         let dir = dir.as_ref();
         std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
-        crate::io::write_npy_f32(Self::keys_path(dir), &[self.len(), self.dim()], &self.keys)?;
+        let data = TensorData::new(self.keys.clone(), [self.len(), self.dim()]);
+        let stored = StoredKeys { keys: Param::from_tensor(Tensor::from_data(data, &Device::flex())) };
+        super::embed::save_module_atomic(stored, &Self::keys_path(dir))?;
         let meta = Meta {
             format: FORMAT.into(),
             version: VERSION,
@@ -200,36 +215,34 @@ impl RetrievalIndex {
         };
         let path = Self::meta_path(dir);
         let text = serde_json::to_string_pretty(&meta).map_err(|e| Error::format(&path, e.to_string()))?;
-        crate::io::write_atomic_bytes(path, text.as_bytes())
+        crate::io::write_atomic_bytes(path, text.as_bytes())?;
+        let legacy = dir.join(LEGACY_KEYS_FILE);
+        match std::fs::remove_file(&legacy) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(Error::io(&legacy, e)),
+            _ => Ok(()),
+        }
     }
 
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         let dir = dir.as_ref();
         let meta_path = Self::meta_path(dir);
         let meta: Meta = crate::io::read_json(&meta_path, "a retrieval index description")?;
-        if meta.format != FORMAT || meta.version != VERSION || meta.dim != meta.config.dim {
+        if meta.format != FORMAT || !(1..=VERSION).contains(&meta.version) || meta.dim != meta.config.dim {
             return Err(Error::format(
                 &meta_path,
                 format!(
-                    "expected {FORMAT} version {VERSION} with dim = config.dim, got {} {}",
+                    "expected {FORMAT} version 1 to {VERSION} with dim = config.dim, got {} {}",
                     meta.format, meta.version
                 ),
             ));
         }
-        let keys_path = Self::keys_path(dir);
-        let keys = crate::io::read_npy_f32(&keys_path)?;
-        if keys.shape != [meta.count, meta.dim] || meta.shapes.len() != meta.count {
+        if meta.shapes.len() != meta.count {
             return Err(Error::format(
-                &keys_path,
-                format!(
-                    "keys of shape {:?}, but {} lists {} shapes of dim {}",
-                    keys.shape,
-                    meta_path.display(),
-                    meta.shapes.len(),
-                    meta.dim
-                ),
+                &meta_path,
+                format!("count {} but {} shapes listed", meta.count, meta.shapes.len()),
             ));
         }
+        let keys = if meta.version == 1 { read_legacy_keys(dir, &meta)? } else { read_keys(dir, &meta)? };
         let shapes = meta
             .shapes
             .iter()
@@ -239,8 +252,36 @@ impl RetrievalIndex {
                 Ok(ShapeKey::new(c, id.clone()))
             })
             .collect::<Result<Vec<_>>>()?;
-        Ok(RetrievalIndex { config: meta.config, keys: keys.data, shapes })
+        Ok(RetrievalIndex { config: meta.config, keys, shapes })
     }
+}
+
+/// The burnpack keys of a version 2 index; burn-store checks the shape against the metadata.
+fn read_keys(dir: &Path, meta: &Meta) -> Result<Vec<f32>> {
+    let path = RetrievalIndex::keys_path(dir);
+    let device = Device::flex();
+    let empty = StoredKeys { keys: Param::from_tensor(Tensor::zeros([meta.count, meta.dim], &device)) };
+    let stored = empty
+        .try_load_file(&path)
+        .map_err(|e| Error::format(&path, format!("cannot read {} keys of dim {}: {e}", meta.count, meta.dim)))?;
+    stored
+        .keys
+        .val()
+        .into_data()
+        .try_to_vec::<f32>()
+        .map_err(|e| Error::format(&path, format!("keys are not float32: {e:?}")))
+}
+
+fn read_legacy_keys(dir: &Path, meta: &Meta) -> Result<Vec<f32>> {
+    let path = dir.join(LEGACY_KEYS_FILE);
+    let keys = crate::io::read_npy_f32(&path)?;
+    if keys.shape != [meta.count, meta.dim] {
+        return Err(Error::format(
+            &path,
+            format!("keys of shape {:?}, but the index lists {} shapes of dim {}", keys.shape, meta.count, meta.dim),
+        ));
+    }
+    Ok(keys.data)
 }
 
 fn majority(hits: &[Hit]) -> Option<Category> {
@@ -339,8 +380,44 @@ mod tests {
         let q = [0.3, 0.2, 0.9];
         assert_eq!(back.search(&q, &Search::top(4)).unwrap(), idx.search(&q, &Search::top(4)).unwrap());
 
+        assert!(dir.path().join(INDEX_KEYS_FILE).is_file() && !dir.path().join(LEGACY_KEYS_FILE).exists());
+
+        // Keys of another count than the metadata's: burn-store's shape check, naming the file.
+        let other = RetrievalIndex::from_view_embeddings(
+            tiny_config(),
+            vec![(ShapeKey::new(Category::Car, "x"), vec![1.0, 0.0, 0.0])],
+        )
+        .unwrap();
+        let elsewhere = tempfile::tempdir().unwrap();
+        other.save(elsewhere.path()).unwrap();
+        std::fs::copy(elsewhere.path().join(INDEX_KEYS_FILE), dir.path().join(INDEX_KEYS_FILE)).unwrap();
+        let e = RetrievalIndex::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains(INDEX_KEYS_FILE) && e.contains("4 keys of dim 3"), "{e}");
+        std::fs::remove_file(dir.path().join(INDEX_KEYS_FILE)).unwrap();
+        let e = RetrievalIndex::load(dir.path()).unwrap_err().to_string();
+        assert!(e.contains(INDEX_KEYS_FILE), "{e}");
+
         std::fs::write(RetrievalIndex::meta_path(dir.path()), "{}").unwrap();
         let e = RetrievalIndex::load(dir.path()).unwrap_err().to_string();
         assert!(e.contains(INDEX_META_FILE), "{e}");
+    }
+
+    /// A version 1 index (keys in .npy, written here by hand as that version did) loads, and
+    /// saving it again writes version 2 and removes the old key file.
+    #[test]
+    fn a_version_1_index_still_loads() {
+        let dir = tempfile::tempdir().unwrap();
+        let idx = index();
+        crate::io::write_npy_f32(dir.path().join(LEGACY_KEYS_FILE), &[idx.len(), idx.dim()], &idx.keys).unwrap();
+        let meta = serde_json::json!({
+            "format": FORMAT, "version": 1, "dim": 3, "count": 4, "config": tiny_config(),
+            "shapes": idx.shapes().iter().map(|k| [k.category.synset(), k.id.as_str()]).collect::<Vec<_>>(),
+        });
+        std::fs::write(RetrievalIndex::meta_path(dir.path()), meta.to_string()).unwrap();
+        let back = RetrievalIndex::load(dir.path()).unwrap();
+        assert_eq!((back.shapes(), &back.keys), (idx.shapes(), &idx.keys));
+        back.save(dir.path()).unwrap();
+        assert!(!dir.path().join(LEGACY_KEYS_FILE).exists());
+        assert_eq!(RetrievalIndex::load(dir.path()).unwrap().keys, idx.keys);
     }
 }

@@ -10,6 +10,7 @@
 
 use std::path::Path;
 
+use burn::nn::loss::CrossEntropyLossConfig;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::prelude::*;
 use rand::seq::index::sample;
@@ -54,6 +55,11 @@ pub struct RetrievalTrainConfig {
     pub eval_every: usize,
     /// Checkpoint every this many steps (and at the end); 0: only at the end.
     pub checkpoint_every: usize,
+    /// Weight of the auxiliary category cross-entropy beside the metric loss; needs the
+    /// network's classifier ([`EmbeddingNetConfig::categories`]). 0: metric loss only (runs
+    /// saved before it existed read 0).
+    #[serde(default)]
+    pub category_weight: f64,
 }
 
 impl RetrievalTrainConfig {
@@ -69,11 +75,13 @@ impl RetrievalTrainConfig {
             augment: AugmentConfig::default(),
             eval_every: 200,
             checkpoint_every: 500,
+            category_weight: 0.0,
         }
     }
 
     fn validate(&self, train: &ViewSet) -> Result<()> {
         self.net.validate()?;
+        self.augment.validate()?;
         if self.shapes_per_batch < 2 || self.views_per_shape < 2 || train.len() < self.shapes_per_batch {
             return Err(Error::InvalidArgument(format!(
                 "a batch needs 2 or more shapes and views per shape, and the training set {} shapes or more; got {} x {} and {} shapes",
@@ -82,6 +90,22 @@ impl RetrievalTrainConfig {
                 self.views_per_shape,
                 train.len()
             )));
+        }
+        if !(self.category_weight >= 0.0 && self.category_weight.is_finite()) {
+            return Err(Error::InvalidArgument(format!(
+                "the category weight must be 0 or more, got {}",
+                self.category_weight
+            )));
+        }
+        if self.category_weight > 0.0 {
+            let classes = self.net.categories.unwrap_or(0);
+            if let Some(k) = train.shapes().iter().find(|k| k.category.index() >= classes) {
+                return Err(Error::InvalidArgument(format!(
+                    "a category weight needs the network's category classifier with a class for every category ({} has index {}, the classifier {classes} classes)",
+                    k.category.name(),
+                    k.category.index()
+                )));
+            }
         }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(Error::InvalidArgument(format!("learning rate must be positive, got {}", self.learning_rate)));
@@ -224,7 +248,17 @@ pub fn train_retrieval(
         let labels: Vec<usize> = inputs.iter().map(|(l, _)| *l).collect();
         let flat: Vec<f32> = inputs.into_iter().flat_map(|(_, x)| x).collect();
         let x = Tensor::<4>::from_data(TensorData::new(flat, [batch, 3, size, size]), &ad);
-        let loss = config.loss.forward(net.forward(x), &labels)?;
+        let embeddings = net.forward(x);
+        let mut loss = config.loss.forward(embeddings.clone(), &labels)?;
+        if config.category_weight > 0.0
+            && let Some(logits) = net.category_logits(embeddings)
+        {
+            let categories: Vec<i64> =
+                jobs.iter().map(|&(_, s, _, _)| train.shapes()[s].category.index() as i64).collect();
+            let targets = Tensor::<1, Int>::from_data(TensorData::new(categories, [batch]), &ad);
+            let ce = CrossEntropyLossConfig::new().init(&ad).forward(logits, targets);
+            loss = loss + ce.mul_scalar(config.category_weight);
+        }
         let value = loss.clone().into_scalar::<f32>();
         if !value.is_finite() {
             return Err(Error::InvalidArgument(format!("training diverged at step {step}: loss {value}")));
