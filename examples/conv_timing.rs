@@ -1,12 +1,13 @@
-//! Times the 3D convolutions of DeformNet's `small` config and of the reference network, burn's
-//! op against `deformnet::ops::conv` (the direct kernels of `deformnet-kernels`), forward and forward + backward, flex,
-//! batch 16: `cargo run --example conv_timing [-- FILTER]` (FILTER: a substring of the layer name;
-//! `CONV_TIMING_ONLY=ours` or `=burn` times one side only).
+//! Times the 3D convolutions of DeformNet's `small` config and of the reference network, and the
+//! reference network's 2D image encoder and a few Inception layers, burn's op against
+//! `deformnet::ops::conv` (the direct kernels of `deformnet-kernels`), forward and forward +
+//! backward, flex, batch 16: `cargo run --example conv_timing [-- FILTER]` (FILTER: a substring of
+//! the layer name; `CONV_TIMING_ONLY=ours` or `=burn` times one side only).
 
 #[path = "../benches/ops/timing.rs"]
 mod timing;
 
-use burn::tensor::module::{conv_transpose3d, conv3d};
+use burn::tensor::module::{conv_transpose3d, conv2d, conv3d};
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
 use burn::tensor::{Device, Distribution, Tensor};
 use deformnet::ops::conv::{self, TransposeGeometry};
@@ -46,6 +47,41 @@ const LAYERS: [Layer; 10] = [
     layer("ref conv 1->16 k3 s1, 32^3", false, [1, 16], 32, 3, 1, 1),
 ];
 
+/// 2D layers: (name, [in, out] channels, side, kernel, stride, padding).
+const LAYERS_2D: [(&str, [usize; 2], usize, usize, usize, usize); 8] = [
+    ("2d ref img 3->32 k3 s2, 128^2", [3, 32], 128, 3, 2, 1),
+    ("2d ref img 32->64 k3 s2, 64^2", [32, 64], 64, 3, 2, 1),
+    ("2d ref img 64->128 k3 s2, 32^2", [64, 128], 32, 3, 2, 1),
+    ("2d ref img 128->256 k3 s2, 16^2", [128, 256], 16, 3, 2, 1),
+    ("2d ref img 256->256 k3 s2, 8^2", [256, 256], 8, 3, 2, 1),
+    ("2d small stem 3->32 k5 s2, 64^2", [3, 32], 64, 5, 2, 2),
+    ("2d small 1x1 64->16, 16^2", [64, 16], 16, 1, 1, 0),
+    ("2d small 3x3 16->24, 16^2", [16, 24], 16, 3, 1, 1),
+];
+
+fn time_2d(filter: &str, device: &Device) {
+    let only = std::env::var("CONV_TIMING_ONLY").unwrap_or_default();
+    for &(name, [ci, co], size, k, s, p) in LAYERS_2D.iter().filter(|l| l.0.contains(filter)) {
+        let x = Tensor::<4>::random([16, ci, size, size], Distribution::Uniform(-1.0, 1.0), device);
+        let w = Tensor::<4>::random([co, ci, k, k], Distribution::Uniform(-0.1, 0.1), device).require_grad();
+        let b = Tensor::<1>::zeros([co], device).require_grad();
+        let burn_op = |x: Tensor<4>| conv2d(x, w.clone(), Some(b.clone()), ConvOptions::new([s; 2], [p; 2], [1; 2], 1));
+        let ours = |x: Tensor<4>| conv::conv2d(x, w.clone(), Some(b.clone()), [s; 2], [p; 2]).expect("shapes");
+        for (who, fwd) in [("burn", &burn_op as &dyn Fn(Tensor<4>) -> Tensor<4>), ("ours", &ours)] {
+            if !who.contains(&only) {
+                continue;
+            }
+            timing::time_case(&format!("{name} {who} fwd"), 1, 5, 10.0, || {
+                let _ = fwd(x.clone()).inner().into_data();
+            });
+            timing::time_case(&format!("{name} {who} fwd+bwd"), 1, 5, 10.0, || {
+                let x = x.clone().require_grad();
+                let _ = fwd(x.clone()).sum().backward();
+            });
+        }
+    }
+}
+
 fn main() {
     let allocator = timing::steady_state_allocator();
     let filter = std::env::args().nth(1).unwrap_or_default();
@@ -53,6 +89,7 @@ fn main() {
     println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
     let device = Device::flex().autodiff();
     device.seed(0);
+    time_2d(&filter, &device);
     for l in LAYERS.iter().filter(|l| l.name.contains(&filter)) {
         let [ci, co] = l.channels;
         let (k, s, p) = (l.kernel, l.stride, l.padding);

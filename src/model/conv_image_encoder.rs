@@ -6,6 +6,7 @@ use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 use crate::Error;
+use crate::ops::conv::Conv2dFast;
 
 /// The reference network's image encoder: `Conv2d` k3 s2 p1 layers (each halves the image,
 /// rounding up), each + LeakyReLU, then the activation flattened in (C, H, W) order into a
@@ -66,7 +67,7 @@ impl ConvImageEncoder {
     /// - `image`: `[B, C_0, S, S]` (`S` the configured image size)
     /// - output: `[B, feature_size]`
     pub fn forward(&self, image: Tensor<4>) -> Tensor<2> {
-        let x = self.convs.iter().fold(image, |x, conv| leaky_relu(conv.forward(x), self.negative_slope));
+        let x = self.convs.iter().fold(image, |x, conv| leaky_relu(conv.forward_fast(x), self.negative_slope));
         leaky_relu(self.fc.forward(x.flatten::<2>(1, 3)), self.negative_slope)
     }
 }

@@ -3,6 +3,8 @@ use burn::nn::{BatchNorm, BatchNormConfig, GroupNorm, GroupNormConfig, PaddingCo
 use burn::prelude::*;
 use burn::tensor::activation::relu;
 
+use crate::ops::conv::Conv2dFast;
+
 /// A convolution without bias, batch normalization and ReLU: the unit every Inception
 /// branch is built from (torchvision's `BasicConv2d`, batch-norm epsilon 1e-3). With
 /// `group_norm`, group normalization replaces batch normalization: each image is normalized
@@ -54,7 +56,7 @@ impl ConvBnRelu {
     /// - `x`: `[batch, in_channels, h, w]`
     /// - returns `[batch, out_channels, ceil(h / stride), ceil(w / stride)]`
     pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
-        let x = self.conv.forward(x);
+        let x = self.conv.forward_fast(x);
         let x = match (&self.norm, &self.group_norm) {
             (Some(n), _) => n.forward(x),
             (None, Some(n)) => n.forward(x),

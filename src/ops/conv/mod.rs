@@ -1,4 +1,5 @@
-//! 3D convolutions with the project's own backward, behind one call the model makes.
+//! 3D (and 2D, as depth-1 volumes) convolutions with the project's own backward, behind one
+//! call the model makes.
 //!
 //! burn-flex 0.22 computes a 3D convolution's forward by tiled im2col + GEMM, but its backward
 //! falls back to burn-backend's generic formulas: the weight gradient as a convolution of the
@@ -14,15 +15,17 @@
 //! order (tests beside the code). The model calls [`Conv3dFast::forward_fast`] on burn's
 //! modules, so checkpoints are unchanged. Groups and dilation other than 1 go to burn's op.
 
+mod conv2d;
 mod conv3d;
 mod direct;
 mod transpose3d;
 
+pub use conv2d::conv2d;
 pub use conv3d::conv3d;
 pub use transpose3d::conv_transpose3d;
 
-use burn::nn::PaddingConfig3d;
-use burn::nn::conv::{Conv3d, ConvTranspose3d};
+use burn::nn::conv::{Conv2d, Conv3d, ConvTranspose3d};
+use burn::nn::{PaddingConfig2d, PaddingConfig3d};
 use burn::tensor::Tensor;
 
 /// Runs burn's `Conv3d` / `ConvTranspose3d` modules through this module's kernels (same
@@ -70,6 +73,41 @@ impl Conv3dFast for ConvTranspose3d {
 }
 
 pub use transpose3d::TransposeGeometry;
+
+/// Above this many input x output channels a 2D layer stays on burn's op: flex's im2col + GEMM
+/// forward then beats the direct kernel by more than the backward gains. Measured on flex, batch
+/// 16, forward + backward, direct / burn: 3 -> 32 at 128^2 0.69, 32 -> 64 at 64^2 0.55, 64 -> 128
+/// at 32^2 0.86, 128 -> 256 at 16^2 1.46, 256 -> 256 at 8^2 1.80, Inception 1x1 64 -> 16 and 3x3
+/// 16 -> 24 at 16^2 0.41 and 0.40 (`examples/conv_timing.rs`).
+pub const DIRECT_2D_MAX_CHANNEL_PRODUCT: usize = 64 * 128;
+
+/// Runs burn's `Conv2d` module through [`conv2d`] (the same kernels as the 3D convolutions).
+pub trait Conv2dFast {
+    /// The module's forward, computed by [`conv2d`] when the module's options allow (groups 1,
+    /// dilation 1, symmetric explicit or valid padding) and its channels are few enough
+    /// ([`DIRECT_2D_MAX_CHANNEL_PRODUCT`]), else by burn.
+    ///
+    /// # Shapes
+    /// - input: `[batch, channels_in, h, w]`
+    /// - output: `[batch, channels_out, h_out, w_out]`
+    fn forward_fast(&self, input: Tensor<4>) -> Tensor<4>;
+}
+
+impl Conv2dFast for Conv2d {
+    fn forward_fast(&self, input: Tensor<4>) -> Tensor<4> {
+        let padding = match self.padding {
+            PaddingConfig2d::Valid => [0; 2],
+            PaddingConfig2d::Explicit(top, left, bottom, right) if top == bottom && left == right => [top, left],
+            _ => return self.forward(input),
+        };
+        let [out_channels, in_channels, _, _] = self.weight.dims();
+        if self.groups != 1 || self.dilation != [1; 2] || in_channels * out_channels > DIRECT_2D_MAX_CHANNEL_PRODUCT {
+            return self.forward(input);
+        }
+        let bias = self.bias.as_ref().map(|b| b.val());
+        conv2d(input.clone(), self.weight.val(), bias, self.stride, padding).unwrap_or_else(|_| self.forward(input))
+    }
+}
 
 /// x's channels against the weight's (`layout` names the weight's dimensions in the message).
 fn check_channels(

@@ -1,8 +1,8 @@
-//! Against burn's own `conv3d` / `conv_transpose3d` (an independent implementation): forward and
-//! the gradients of x, weight and bias, on flex (the project's kernels) for the geometries DeformNet and the reference
-//! network use and a few odd ones.
+//! Against burn's own `conv2d` / `conv3d` / `conv_transpose3d` (an independent implementation):
+//! forward and the gradients of x, weight and bias, on flex (the project's kernels) for the
+//! geometries DeformNet and the reference network use and a few odd ones.
 
-use burn::tensor::module::{conv_transpose3d as burn_conv_transpose3d, conv3d as burn_conv3d};
+use burn::tensor::module::{conv_transpose3d as burn_conv_transpose3d, conv2d as burn_conv2d, conv3d as burn_conv3d};
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
@@ -21,12 +21,12 @@ fn values<const D: usize>(t: Tensor<D>) -> Vec<f32> {
 }
 
 /// Forward and the gradients of `sum(out * g)` for a fixed random `g`.
-fn run(
-    x: &Tensor<5>,
-    w: &Tensor<5>,
+fn run<const D: usize>(
+    x: &Tensor<D>,
+    w: &Tensor<D>,
     b: &Tensor<1>,
     seed: u64,
-    op: impl Fn(Tensor<5>, Tensor<5>, Tensor<1>) -> Tensor<5>,
+    op: impl Fn(Tensor<D>, Tensor<D>, Tensor<1>) -> Tensor<D>,
 ) -> Grads {
     let (x, w, b) = (x.clone().require_grad(), w.clone().require_grad(), b.clone().require_grad());
     let out = op(x.clone(), w.clone(), b.clone());
@@ -34,7 +34,7 @@ fn run(
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
     let n = out.dims().iter().product::<usize>();
     let g = (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>();
-    let g = Tensor::<5>::from_data(TensorData::new(g, out.dims()), &out.device());
+    let g = Tensor::<D>::from_data(TensorData::new(g, out.dims()), &out.device());
     let grads = (out.clone() * g).sum().backward();
     Grads {
         out: values(out),
@@ -82,6 +82,28 @@ fn conv3d_matches_burn_forward_and_gradients() {
         let burns =
             run(&x, &w, &b, 9, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 3], 1)));
         compare(ours, burns, &format!("conv3d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
+    }
+}
+
+#[test]
+fn conv2d_matches_burn_forward_and_gradients() {
+    let device = Device::flex().autodiff();
+    device.seed(7);
+    // (x dims, out channels, kernel, stride, padding)
+    let cases: [([usize; 4], usize, [usize; 2], [usize; 2], [usize; 2]); 4] = [
+        ([2, 3, 16, 16], 8, [3; 2], [2; 2], [1; 2]), // the reference encoder, k3 s2 p1
+        ([2, 3, 12, 12], 4, [5; 2], [2; 2], [2; 2]), // the Inception stem, k5 s2 p2
+        ([3, 6, 5, 5], 4, [1; 2], [1; 2], [0; 2]),   // a 1x1 branch
+        ([1, 2, 7, 9], 3, [3, 2], [1, 2], [1, 0]),   // odd sizes, per-axis options
+    ];
+    for (dims, out_channels, kernel, stride, padding) in cases {
+        let x = random(dims, &device);
+        let w = random([out_channels, dims[1], kernel[0], kernel[1]], &device);
+        let b = random([out_channels], &device);
+        let ours = run(&x, &w, &b, 8, |x, w, b| conv2d(x, w, Some(b), stride, padding).expect("valid shapes"));
+        let burns =
+            run(&x, &w, &b, 8, |x, w, b| burn_conv2d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 2], 1)));
+        compare(ours, burns, &format!("conv2d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
     }
 }
 
@@ -148,6 +170,20 @@ fn modules_run_through_the_fast_path_with_their_own_options() {
     assert_close("Conv3d, same padding", &values(same.forward_fast(x.clone())), &values(same.forward(x.clone())));
     let up = ConvTranspose3dConfig::new([3, 2], [4; 3]).with_stride([2; 3]).with_padding([1; 3]).init(&device);
     assert_close("ConvTranspose3d module", &values(up.forward_fast(x.clone())), &values(up.forward(x)));
+
+    use burn::nn::PaddingConfig2d;
+    use burn::nn::conv::Conv2dConfig;
+    let image = random([2, 3, 9, 9], &device);
+    for padding in [PaddingConfig2d::Explicit(1, 1, 1, 1), PaddingConfig2d::Explicit(0, 1, 2, 1), PaddingConfig2d::Same]
+    {
+        let conv = Conv2dConfig::new([3, 4], [3; 2]).with_padding(padding.clone()).init(&device);
+        let (fast, plain) = (values(conv.forward_fast(image.clone())), values(conv.forward(image.clone())));
+        assert_close(&format!("Conv2d, {padding:?}"), &fast, &plain);
+    }
+    // Wide layers stay on burn's op (the same numbers either way).
+    let wide = Conv2dConfig::new([128, 128], [1; 2]).init(&device);
+    let x = random([1, 128, 3, 3], &device);
+    assert_close("Conv2d, 128 -> 128", &values(wide.forward_fast(x.clone())), &values(wide.forward(x)));
 }
 
 #[test]
@@ -168,4 +204,7 @@ fn mismatched_shapes_are_errors_naming_what_was_expected() {
     let geometry = TransposeGeometry { stride: [2; 3], padding: [0; 3], padding_out: [2; 3] };
     let message = conv_transpose3d(x, Tensor::zeros([3, 2, 2, 2, 2], &device), None, geometry).unwrap_err().to_string();
     assert!(message.contains("does not fit"), "{message}");
+    let image = Tensor::<4>::zeros([1, 3, 4, 4], &device);
+    let message = conv2d(image, Tensor::zeros([2, 5, 3, 3], &device), None, [1; 2], [1; 2]).unwrap_err().to_string();
+    assert!(message.starts_with("conv2d") && message.contains("5 input channels"), "{message}");
 }
