@@ -81,6 +81,12 @@ def peers_for(name, peers, threads):
             mm = c["torch"].get("mm", {})
             if which in mm:
                 out.append((f"PyTorch {chamfer['env']['torch']} mm, {m.group(1)}", mm[which]))
+    m = re.match(r"^emd exact dissimilar (\S+) (\d+)", name)
+    pairs = peers.get("emdpairs")
+    if pairs and m:
+        c = case_of(pairs, pair=m.group(1), N=int(m.group(2)))
+        if c:
+            out.append((f"SciPy {pairs['env']['scipy']} cdist + linear_sum_assignment", c["total"]))
     m = re.match(r"^emd exact (\d+)", name)
     if emd and m:
         c = case_of(emd, N=int(m.group(1)))
@@ -122,8 +128,8 @@ def render(ours, peers, profile, measured):
         f"- machine: {machine()}; threads: {threads} (ours and the peers'); profile: `{profile}`",
     ]
     if peers:
-        env = next(iter(peers.values()))["env"]
-        busy = {k: round(v.get("cpu_busy_before", 0), 2) for k, v in peers.items()}
+        env = next((p["env"] for p in peers.values() if p["env"].get("torch")), next(iter(peers.values()))["env"])
+        busy = {k: round(v["cpu_busy_before"], 2) for k, v in peers.items() if "cpu_busy_before" in v}
         lines.append(
             f"- peers: PyTorch {env['torch']}, SciPy {env['scipy']}, NumPy {env['numpy']} "
             f"(`benches/refbench/refbench.py`, same run); CPU busy before each: {busy}"

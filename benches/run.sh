@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # One benchmark run on this machine: our benches (`cargo bench --bench ops` and `--bench net`),
 # then, given a Python with torch, numpy and scipy, the PyTorch/SciPy peers
-# (benches/refbench/refbench.py) with the same thread count, in the same sitting; then writes the
+# (benches/refbench/refbench.py, and emd_pairs.py for the dissimilar EMD pairs) with the same
+# thread count, in the same sitting; then writes the
 # measured section of benches/README.md (benches/report.py), ratios included.
 #
 #   benches/run.sh [--python PY] [--profile bench|dev] [--peers ffd,chamfer,emd,net] [--out DIR] [FILTER]
@@ -28,7 +29,7 @@ while [ $# -gt 0 ]; do
         --profile) profile="$2"; shift 2 ;;
         --peers) peers="$2"; shift 2 ;;
         --out) out="$2"; shift 2 ;;
-        -h|--help) sed -n '2,17p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,/^set -e/p' "$0" | grep '^#'; exit 0 ;;
         -*) echo "unknown option $1" >&2; exit 2 ;;
         *) filter="$1"; shift ;;
     esac
@@ -45,11 +46,15 @@ export XDG_RUNTIME_DIR="${XDG_RUNTIME_DIR:-$(mktemp -d)}"
 mkdir -p "$out/refbench"
 out="$(cd "$out" && pwd)"
 export DEFORMNET_BENCH_JSON="$out/ours.jsonl"
-rm -f "$DEFORMNET_BENCH_JSON" "$out"/refbench/results_*.json
+rm -rf "$DEFORMNET_BENCH_JSON" "$out"/refbench/results_*.json "$out/emd_pairs"
 
 cargo bench --locked --profile "$profile" --bench ops -- $filter
 cargo bench --locked --profile "$profile" --bench net -- $filter
 if [ -n "$python" ]; then
+    # The dissimilar EMD pairs the ops bench wrote (none if FILTER left them out).
+    if [ -d "$out/emd_pairs" ]; then
+        "$python" benches/refbench/emd_pairs.py --pairs "$out/emd_pairs" --threads "$threads" --data "$out/refbench"
+    fi
     for cmd in ${peers//,/ }; do
         "$python" benches/refbench/refbench.py "$cmd" --threads "$threads" --data "$out/refbench"
     done

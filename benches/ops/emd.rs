@@ -1,12 +1,16 @@
 //! EMD: the exact solver on the refdata clouds (SciPy's linear_sum_assignment took 88 / 530 /
-//! 3160 ms for 1024 / 2048 / 4096 points on a loaded 2-core machine), the approximate
-//! auction at 1024 points (target 10 ms), and the loss forward + backward on each backend.
+//! 3160 ms for 1024 / 2048 / 4096 points on a loaded 2-core machine) and on dissimilar pairs
+//! (a template against another shape, where transport is not local: chair vs airplane surface
+//! samples, a sphere vs a shifted box), the approximate auction at 1024 points (target 10 ms),
+//! and the loss forward + backward on each backend. With `DEFORMNET_BENCH_JSON` set the
+//! dissimilar clouds are also written beside it (`emd_pairs/NAME_N_{x,y}.npy`) for
+//! `benches/refbench/emd_pairs.py`, SciPy's side.
 
 use std::hint::black_box;
 
 use burn::tensor::{Device, Tensor, TensorData};
 use deformnet::backend::{self, BackendKind};
-use deformnet::geometry::vec3s_from_flat as points;
+use deformnet::geometry::{Vec3, vec3s_from_flat as points};
 use deformnet::ops::BatchReduction;
 use deformnet::ops::emd::{AuctionOptions, EmdMethod, emd_approx, emd_distance, emd_exact, emd_loss, emd_matching};
 
@@ -26,6 +30,43 @@ fn refdata(name: &str) -> Option<(Vec<usize>, Vec<f32>)> {
     read().map_err(|e| println!("skipped: {path}: {e}")).ok()
 }
 
+/// `n` surface samples of each cloud of the dissimilar pairs, named as the bench cases name them.
+fn dissimilar_pairs(n: usize) -> Vec<(&'static str, Vec<Vec3>, Vec<Vec3>)> {
+    use deformnet::data::{Category, synth};
+    use deformnet::geometry::{SurfaceNormals, TriMesh, primitives, sample_surface};
+    let sample = |mesh: &TriMesh, seed| {
+        sample_surface(mesh, n, seed, SurfaceNormals::Omit).expect("a mesh with area").into_points()
+    };
+    let (chair, airplane) = (
+        synth::generate(Category::Chair, 1).expect("a chair"),
+        synth::generate(Category::Airplane, 2).expect("an airplane"),
+    );
+    let sphere = primitives::uv_sphere([0.0; 3], 0.5, 24, 48).expect("a sphere");
+    let boxed = primitives::cuboid([0.5, 0.0, 0.0], [0.3, 0.3, 0.3]).expect("a box");
+    vec![
+        ("chair-vs-airplane", sample(&chair.mesh, 3), sample(&airplane.mesh, 4)),
+        ("sphere-vs-shifted-box", sample(&sphere, 5), sample(&boxed, 6)),
+    ]
+}
+
+/// Writes a pair for SciPy's side (only when the run records its results).
+fn save_pair(pair: &str, n: usize, x: &[Vec3], y: &[Vec3]) {
+    let Some(json) = std::env::var_os("DEFORMNET_BENCH_JSON") else {
+        return;
+    };
+    let dir = std::path::Path::new(&json).with_file_name("emd_pairs");
+    for (side, cloud) in [("x", x), ("y", y)] {
+        let flat: Vec<f32> = cloud.iter().flatten().copied().collect();
+        let path = dir.join(format!("{pair}_{n}_{side}.npy"));
+        if let Err(e) = std::fs::create_dir_all(&dir)
+            .map_err(|e| e.to_string())
+            .and_then(|()| deformnet::io::write_npy_f32(&path, &[n, 3], &flat).map_err(|e| e.to_string()))
+        {
+            eprintln!("cannot write {}: {e}", path.display());
+        }
+    }
+}
+
 pub fn bench(run: &dyn Fn(&str) -> bool) {
     for n in [1024, 2048, 4096] {
         let name = format!("emd exact {n} (refdata)");
@@ -39,6 +80,18 @@ pub fn bench(run: &dyn Fn(&str) -> bool) {
         time_case(&name, 1, 10, 20.0, || {
             black_box(emd_exact(&x, &y).ok());
         });
+    }
+    for n in [1024, 2048, 4096] {
+        for (pair, x, y) in dissimilar_pairs(n) {
+            let name = format!("emd exact dissimilar {pair} {n}");
+            if !run(&name) {
+                continue;
+            }
+            save_pair(pair, n, &x, &y);
+            time_case(&name, 1, 10, 20.0, || {
+                black_box(emd_exact(&x, &y).ok());
+            });
+        }
     }
     let name = "emd approx 1024 (refdata, 1% gap)";
     if run(name)
