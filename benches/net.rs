@@ -12,16 +12,18 @@
 //! on ndarray and wgpu; `DEFORMNET_BENCH_SLOW=1` adds the large networks on ndarray and wgpu
 //! (minutes per step: ndarray's and lavapipe's 3D convolutions).
 
+#[path = "net/step.rs"]
+mod step;
 #[path = "ops/timing.rs"]
 mod timing;
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor};
 use deformnet::backend::{BackendKind, autodiff_device};
-use deformnet::model::{DeformNetConfig, ReferenceNetConfig, chamfer_deformation_loss};
+use deformnet::model::{DeformNetConfig, ReferenceNetConfig};
 use deformnet::ops::ffd::FfdBasis;
 use rand::{Rng, SeedableRng};
+use step::{StepInputs, time_training_step};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Net {
@@ -129,45 +131,25 @@ impl Case {
         };
         let templates = clouds(batch, points, 1);
         let refs: Vec<&[[f32; 3]]> = templates.iter().map(Vec::as_slice).collect();
-        let mut failed = None;
         if self.work == Work::TrainStep {
             let basis = FfdBasis::from_templates(&refs, [3, 3, 3], device)?;
             let target = Tensor::<3>::random([batch, points, 3], Distribution::Uniform(-0.5, 0.5), device);
             let (image, voxels) = inputs(device);
-            let mut optimizer = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
-            let mut model = Some(net);
-            timing::time_case(name, 1, samples, budget, || {
-                let m = model.take().expect("the model is put back after every step");
-                let offsets = forward(&m, image.clone(), voxels.clone());
-                match chamfer_deformation_loss(offsets, &basis, target.clone()) {
-                    Ok(out) => {
-                        let grads = GradientsParams::from_grads(out.loss.backward(), &m);
-                        let m = optimizer.step(5e-4, m, grads);
-                        // Wait for the update (an asynchronous device would defer it to the next step).
-                        if let Err(e) = device.sync() {
-                            eprintln!("{name}: sync failed: {e:?}");
-                        }
-                        model = Some(m);
-                    }
-                    Err(e) => {
-                        failed = Some(e);
-                        model = Some(m);
-                    }
-                }
-            });
-        } else {
-            let plain_device = device.clone().inner();
-            let plain = net.valid();
-            let basis = FfdBasis::from_templates(&refs, [3, 3, 3], &plain_device)?;
-            let (image, voxels) = inputs(&plain_device);
-            let warmup = if self.work == Work::Inference { 3 } else { 1 };
-            timing::time_case(name, warmup, samples, budget, || {
-                match basis.deform_grid(forward(&plain, image.clone(), voxels.clone())) {
-                    Ok(points) => drop(points.into_data()),
-                    Err(e) => failed = Some(e),
-                }
-            });
+            let step = StepInputs { image, voxels, basis: &basis, target };
+            return time_training_step(name, net, forward, &step, device, (1, samples, budget));
         }
+        let plain_device = device.clone().inner();
+        let plain = net.valid();
+        let basis = FfdBasis::from_templates(&refs, [3, 3, 3], &plain_device)?;
+        let (image, voxels) = inputs(&plain_device);
+        let warmup = if self.work == Work::Inference { 3 } else { 1 };
+        let mut failed = None;
+        timing::time_case(name, warmup, samples, budget, || {
+            match basis.deform_grid(forward(&plain, image.clone(), voxels.clone())) {
+                Ok(points) => drop(points.into_data()),
+                Err(e) => failed = Some(e),
+            }
+        });
         failed.map_or(Ok(()), Err)
     }
 }

@@ -6,19 +6,21 @@
 //! reference`, beside PyTorch by `benches/run.sh`.
 //! Under the dev profile the dependencies (burn) are at opt-level 3, this crate at 1.
 
+#[path = "../benches/net/step.rs"]
+mod step;
 #[path = "../benches/ops/timing.rs"]
 mod timing;
 
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
 use burn::nn::conv::Conv3dConfig;
-use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Distribution, Tensor, TensorData};
 use deformnet::geometry::vec3s_from_flat;
 use deformnet::io::{NpyArray, read_npy_f32};
-use deformnet::model::{ReferenceNet, ReferenceNetConfig, chamfer_deformation_loss};
+use deformnet::model::{ReferenceNetConfig, chamfer_deformation_loss};
 use deformnet::ops::conv::Conv3dFast;
 use deformnet::ops::ffd::FfdBasis;
+use step::{StepInputs, time_training_step};
 
 fn refdata(name: &str) -> deformnet::Result<NpyArray<f32>> {
     read_npy_f32(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/refdata").join(name))
@@ -80,8 +82,9 @@ fn main() -> deformnet::Result<()> {
     timing::time_case("netsmall B4 forward + loss + backward", 2, 20, 15.0, || {
         let _ = loss().expect("loss").loss.backward();
     });
-    let step = Step { image: image.clone(), voxels: voxels.clone(), basis: &basis, target: target.clone() };
-    step.time("netsmall B4 training step (fwd, bwd, Adam)", net.clone(), (2, 20, 15.0));
+    let step = StepInputs { image: image.clone(), voxels: voxels.clone(), basis: &basis, target: target.clone() };
+    let name = "netsmall B4 training step (fwd, bwd, Adam)";
+    time_training_step(name, net.clone(), |m, i, v| m.forward(i, v), &step, &device, (2, 20, 15.0))?;
 
     let conv = Conv3dConfig::new([16, 16], [3; 3]).with_padding(PaddingConfig3d::Explicit(1, 1, 1)).init(&device);
     let x = Tensor::<5>::random([4, 16, 32, 32, 32], Distribution::Uniform(-1.0, 1.0), &device).require_grad();
@@ -90,31 +93,4 @@ fn main() -> deformnet::Result<()> {
         let _ = x.grad(&grads).expect("input gradient").into_data();
     });
     Ok(())
-}
-
-/// One training step's inputs: forward, Chamfer loss, backward, Adam (the paper's betas).
-struct Step<'a> {
-    image: Tensor<4>,
-    voxels: Tensor<5>,
-    basis: &'a FfdBasis,
-    target: Tensor<3>,
-}
-
-impl Step<'_> {
-    /// Times the step from `net`, each sample continuing from the last one's weights;
-    /// `(warm-up, samples, budget in s)` as `timing::time_case` takes them.
-    fn time(&self, name: &str, net: ReferenceNet, (warmup, samples, budget): (usize, usize, f64)) {
-        let mut optim = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
-        let mut model = Some(net);
-        timing::time_case(name, warmup, samples, budget, || {
-            let m = model.take().expect("model");
-            let offsets = m.forward(self.image.clone(), self.voxels.clone());
-            let out = chamfer_deformation_loss(offsets, self.basis, self.target.clone()).expect("loss");
-            let grads = GradientsParams::from_grads(out.loss.backward(), &m);
-            let m = optim.step(5e-4, m, grads);
-            // Wait for the update: the next step would otherwise absorb it.
-            let _ = m.head.conv.weight.val().into_data();
-            model = Some(m);
-        });
-    }
 }

@@ -215,6 +215,7 @@ pub fn train_retrieval(
     let size = config.net.input_size();
     let batch = config.shapes_per_batch * config.views_per_shape;
     let mut recent: Vec<f32> = Vec::new();
+    let cross_entropy = CrossEntropyLossConfig::new().init(&ad);
 
     let started = std::time::Instant::now();
     let first_step = state.step;
@@ -256,7 +257,7 @@ pub fn train_retrieval(
             let categories: Vec<i64> =
                 jobs.iter().map(|&(_, s, _, _)| train.shapes()[s].category.index() as i64).collect();
             let targets = Tensor::<1, Int>::from_data(TensorData::new(categories, [batch]), &ad);
-            let ce = CrossEntropyLossConfig::new().init(&ad).forward(logits, targets);
+            let ce = cross_entropy.forward(logits, targets);
             loss = loss + ce.mul_scalar(config.category_weight);
         }
         let value = loss.clone().into_scalar::<f32>();
