@@ -93,10 +93,45 @@ fn for_each_weight(g: &Geometry, mut f: impl FnMut(usize, usize, usize, usize)) 
     }
 }
 
-/// The weight in one of the kernels' layouts: `len` zeros, value `(out, in, tap)` at `at(out, in, tap)`.
-fn relayout_weight(g: &Geometry, weight: &[f32], len: usize, at: impl Fn(usize, usize, usize) -> usize) -> Vec<f32> {
-    let mut out = vec![0.0f32; len];
-    for_each_weight(g, |oc, ic, k, from| out[at(oc, ic, k)] = weight[from]);
+/// The kernels' weight layouts: per tap, a matrix with one channel kind's values contiguous
+/// (and padded to whole SIMD chunks).
+#[derive(Clone, Copy)]
+enum WeightLayout {
+    /// `[taps, in, out (padded)]`, the forward's.
+    InOut,
+    /// `[taps, out, in (padded)]`, the input gradient's.
+    OutIn,
+}
+
+/// Whether taps keep their order or are mirrored (a convolution's adjoint at stride 1).
+#[derive(Clone, Copy, PartialEq)]
+enum Taps {
+    AsIs,
+    Flipped,
+}
+
+/// burn's `[out, in, kd, kh, kw]` weight in one of the kernels' layouts, one task per tap
+/// (this runs on every call, and at batch 1 it is a fifth of a network's inference).
+fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_order: Taps) -> Vec<f32> {
+    let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
+    let (rows, cols) = match layout {
+        WeightLayout::InOut => (c, o),
+        WeightLayout::OutIn => (o, c),
+    };
+    let cols_pad = cols.div_ceil(LANES) * LANES;
+    let mut out = vec![0.0f32; taps * rows * cols_pad];
+    out.par_chunks_mut(rows * cols_pad).enumerate().for_each(|(k, out)| {
+        let from = if taps_order == Taps::Flipped { taps - 1 - k } else { k };
+        for r in 0..rows {
+            for (col, v) in out[r * cols_pad..][..cols].iter_mut().enumerate() {
+                let (oc, ic) = match layout {
+                    WeightLayout::InOut => (col, r),
+                    WeightLayout::OutIn => (r, col),
+                };
+                *v = weight[(oc * c + ic) * taps + from];
+            }
+        }
+    });
     out
 }
 
@@ -114,17 +149,21 @@ fn pad_channels_last(
     let [d, h, w] = size;
     let [dp, hp, wp] = [0, 1, 2].map(|i| size[i] + 2 * padding[i]);
     let item_in = channels * d * h * w;
-    let item_out = dp * hp * wp * stride;
-    let mut out = vec![0.0f32; batch * item_out];
-    out.par_chunks_mut(item_out).zip(x.par_chunks(item_in)).for_each(|(out, x)| {
-        for z in 0..d {
-            for y in 0..h {
-                let row = ((z + padding[0]) * hp + y + padding[1]) * wp + padding[2];
-                for c in 0..channels {
-                    let src = &x[((c * d + z) * h + y) * w..][..w];
-                    for (i, v) in src.iter().enumerate() {
-                        out[(row + i) * stride + c] = *v;
-                    }
+    let slab = hp * wp * stride;
+    let mut out = vec![0.0f32; batch * dp * slab];
+    // One task per padded (item, z) slab, so that batch 1 uses every thread too.
+    out.par_chunks_mut(slab).enumerate().for_each(|(task, out)| {
+        let (b, zp) = (task / dp, task % dp);
+        if zp < padding[0] || zp >= d + padding[0] {
+            return;
+        }
+        let (x, z) = (&x[b * item_in..][..item_in], zp - padding[0]);
+        for y in 0..h {
+            let row = (y + padding[1]) * wp + padding[2];
+            for c in 0..channels {
+                let src = &x[((c * d + z) * h + y) * w..][..w];
+                for (i, v) in src.iter().enumerate() {
+                    out[(row + i) * stride + c] = *v;
                 }
             }
         }
@@ -145,17 +184,17 @@ fn to_channels_first(
 ) -> Vec<f32> {
     let [d, h, w] = size;
     let item_in = full.iter().product::<usize>() * stride;
-    let item_out = channels * d * h * w;
-    let mut out = vec![0.0f32; batch * item_out];
-    out.par_chunks_mut(item_out).zip(x.par_chunks(item_in)).for_each(|(out, x)| {
+    let mut out = vec![0.0f32; batch * channels * d * h * w];
+    // One task per (item, channel) volume, so that batch 1 uses every thread too.
+    out.par_chunks_mut(d * h * w).enumerate().for_each(|(task, out)| {
+        let (b, c) = (task / channels, task % channels);
+        let x = &x[b * item_in..][..item_in];
         for z in 0..d {
             for y in 0..h {
                 let row = ((z + offset[0]) * full[1] + y + offset[1]) * full[2] + offset[2];
-                for c in 0..channels {
-                    let dst = &mut out[((c * d + z) * h + y) * w..][..w];
-                    for (i, v) in dst.iter_mut().enumerate() {
-                        *v = x[(row + i) * stride + c];
-                    }
+                let dst = &mut out[(z * h + y) * w..][..w];
+                for (i, v) in dst.iter_mut().enumerate() {
+                    *v = x[(row + i) * stride + c];
                 }
             }
         }
@@ -166,8 +205,9 @@ fn to_channels_first(
 /// SIMD width the kernels are blocked for: 8 f32 lanes (one AVX2 register); channel counts are
 /// padded to a multiple of it inside.
 const LANES: usize = 8;
-/// Output voxels computed together in the forward, sharing each weight vector loaded.
-const VOXELS: usize = 4;
+/// Output voxels computed together in the forward, sharing each weight vector loaded (with two
+/// chunks of output channels: 12 accumulators of the 16 AVX2 registers).
+const VOXELS: usize = 6;
 /// Input channels accumulated together in the weight gradient, sharing each gradient vector.
 const CHANNELS: usize = 4;
 /// Output voxels per tile of the weight gradient.
@@ -214,10 +254,11 @@ macro_rules! multiversion {
     };
 }
 
-/// `N` output voxels (rows `rows`) times one chunk of `LANES` output channels, summed over
-/// taps and input channels in registers.
+/// `N` output voxels (rows `rows`) times `CH` chunks of `LANES` output channels from `chunk`,
+/// summed over taps and input channels in registers (`N * CH` accumulators: each broadcast
+/// input value feeds `CH` FMAs and each weight vector `N`).
 #[inline(always)]
-fn forward_block<const N: usize>(
+fn forward_block<const N: usize, const CH: usize>(
     x: &[f32],
     wt: &[f32],
     rows: &[usize],
@@ -225,16 +266,19 @@ fn forward_block<const N: usize>(
     c: usize,
     o_pad: usize,
     chunk: usize,
-) -> [Lanes; N] {
-    let mut acc = [[0.0f32; LANES]; N];
+) -> [[Lanes; CH]; N] {
+    let mut acc = [[[0.0f32; LANES]; CH]; N];
     for (k, &offset) in offsets.iter().enumerate() {
         // Fixed-length rows, so that the loop over input channels needs no bounds checks.
         let xs: [&[f32]; N] = std::array::from_fn(|v| &x[(rows[v] + offset) * c..][..c]);
         let wk = &wt[k * c * o_pad..][..c * o_pad];
         for ic in 0..c {
-            let w = lanes(wk, ic * o_pad + chunk);
+            let w: [&Lanes; CH] = std::array::from_fn(|h| lanes(wk, ic * o_pad + chunk + h * LANES));
             for v in 0..N {
-                fma(&mut acc[v], xs[v][ic], w);
+                let xv = xs[v][ic];
+                for h in 0..CH {
+                    fma(&mut acc[v][h], xv, w[h]);
+                }
             }
         }
     }
@@ -256,20 +300,31 @@ multiversion!(forward_slab(
         let n = LANES.min(o - chunk);
         out[v * o + chunk..v * o + chunk + n].copy_from_slice(&acc[..n]);
     };
-    let mut v0 = 0;
-    while v0 + VOXELS <= rows.len() {
-        for chunk in (0..o_pad).step_by(LANES) {
-            let acc = forward_block::<VOXELS>(x, wt, &rows[v0..v0 + VOXELS], offsets, c, o_pad, chunk);
-            for (v, acc) in acc.iter().enumerate() {
-                store(out, v0 + v, chunk, acc);
+    // Pairs of chunks (the last one alone when their number is odd), then voxels in blocks.
+    for chunk in (0..o_pad).step_by(2 * LANES) {
+        let pair = chunk + LANES < o_pad;
+        let mut v0 = 0;
+        while v0 + VOXELS <= rows.len() {
+            let rows = &rows[v0..v0 + VOXELS];
+            if pair {
+                let acc = forward_block::<VOXELS, 2>(x, wt, rows, offsets, c, o_pad, chunk);
+                for (v, acc) in acc.iter().enumerate() {
+                    store(out, v0 + v, chunk, &acc[0]);
+                    store(out, v0 + v, chunk + LANES, &acc[1]);
+                }
+            } else {
+                let acc = forward_block::<VOXELS, 1>(x, wt, rows, offsets, c, o_pad, chunk);
+                for (v, [acc]) in acc.iter().enumerate() {
+                    store(out, v0 + v, chunk, acc);
+                }
             }
+            v0 += VOXELS;
         }
-        v0 += VOXELS;
-    }
-    for v in v0..rows.len() {
-        for chunk in (0..o_pad).step_by(LANES) {
-            let [acc] = forward_block::<1>(x, wt, &rows[v..v + 1], offsets, c, o_pad, chunk);
-            store(out, v, chunk, &acc);
+        for v in v0..rows.len() {
+            for chunk in (chunk..o_pad.min(chunk + 2 * LANES)).step_by(LANES) {
+                let [[acc]] = forward_block::<1, 1>(x, wt, &rows[v..v + 1], offsets, c, o_pad, chunk);
+                store(out, v, chunk, &acc);
+            }
         }
     }
 });
@@ -280,14 +335,16 @@ multiversion!(forward_slab(
 /// # Panics
 /// When the slice lengths do not match `g` (callers validate shapes first).
 pub fn forward(g: &Geometry, x: &[f32], weight: &[f32]) -> Vec<f32> {
-    let out_size = g.output().expect("valid geometry");
     let (nx, nw, _) = g.lengths().expect("valid geometry");
     assert_eq!((x.len(), weight.len()), (nx, nw), "conv3d forward: slice lengths");
-    let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
-    let o_pad = o.div_ceil(LANES) * LANES;
+    forward_laid_out(g, x, &relayout_weight(g, weight, WeightLayout::InOut, Taps::AsIs))
+}
+
+/// [`forward`] with the weight already in [`WeightLayout::InOut`].
+fn forward_laid_out(g: &Geometry, x: &[f32], wt: &[f32]) -> Vec<f32> {
+    let out_size = g.output().expect("valid geometry");
+    let (c, o) = (g.in_channels, g.out_channels);
     let xp = pad_channels_last(x, g.batch, c, g.input, g.padding, c);
-    // [taps, in, out (padded)]: the out channels of one (tap, in) pair contiguous.
-    let wt = relayout_weight(g, weight, taps * c * o_pad, |oc, ic, k| (k * c + ic) * o_pad + oc);
     let (rows, offsets) = (g.output_rows(), g.tap_offsets());
     let item = g.padded().iter().product::<usize>() * c;
     let [od, oh, ow] = out_size;
@@ -296,7 +353,7 @@ pub fn forward(g: &Geometry, x: &[f32], weight: &[f32]) -> Vec<f32> {
     // One task per output (item, z) slab.
     out.par_chunks_mut(slab * o).enumerate().for_each(|(task, out)| {
         let (b, z) = (task / od, task % od);
-        forward_slab(out, &xp[b * item..][..item], &wt, &rows[z * slab..][..slab], &offsets, c, o);
+        forward_slab(out, &xp[b * item..][..item], wt, &rows[z * slab..][..slab], &offsets, c, o);
     });
     to_channels_first(&out, g.batch, o, out_size, out_size, [0; 3], o)
 }
@@ -323,6 +380,50 @@ fn covering(
     (starts, pairs)
 }
 
+/// `N` x voxels along w, `stride` apart, whose windows along w are the same taps at output
+/// columns `ox[v] = ox[0] + v` (`xpairs` are the first voxel's), times `CH` chunks of input
+/// channels from `chunk`: `N * CH` accumulators, each gradient value feeding `CH` FMAs and
+/// each weight vector `N`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn input_grad_block<const N: usize, const CH: usize>(
+    grad: &[f32],
+    wt: &[f32],
+    zpairs: &[(usize, usize)],
+    ypairs: &[(usize, usize)],
+    xpairs: &[(usize, usize)],
+    g: &Geometry,
+    c_pad: usize,
+    chunk: usize,
+) -> [[Lanes; CH]; N] {
+    let o = g.out_channels;
+    let [_, oh, ow] = g.output().expect("valid geometry");
+    let [_, kh, kw] = g.kernel;
+    let mut acc = [[[0.0f32; LANES]; CH]; N];
+    for &(a, oz) in zpairs {
+        for &(b, oy) in ypairs {
+            for &(c, ox) in xpairs {
+                let k = (a * kh + b) * kw + c;
+                let gs = &grad[((oz * oh + oy) * ow + ox) * o..][..N * o];
+                let wk = &wt[k * o * c_pad..][..o * c_pad];
+                for oc in 0..o {
+                    let w: [&Lanes; CH] = std::array::from_fn(|h| lanes(wk, oc * c_pad + chunk + h * LANES));
+                    for v in 0..N {
+                        let gv = gs[v * o + oc];
+                        for h in 0..CH {
+                            fma(&mut acc[v][h], gv, w[h]);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    acc
+}
+
+/// Voxels of x's gradient blocked together along w.
+const X_BLOCK: usize = 4;
+
 multiversion!(input_grad_slab(
     gx: &mut [f32],
     z: usize,
@@ -335,31 +436,56 @@ multiversion!(input_grad_slab(
     // gx: the [h, w, c_pad] slab of x's gradient at depth z of one item; grad: the item's
     // [do, ho, wo, o]. Every x voxel gathers from the output voxels whose taps read it, so the
     // sums stay in registers and slabs are independent.
-    let o = g.out_channels;
-    let [_, oh, ow] = g.output().expect("valid geometry");
-    let [_, kh, kw] = g.kernel;
     let [h, w] = [g.input[1], g.input[2]];
+    let s = g.stride[2];
     let pairs = |axis: usize, i: usize| {
         let (starts, pairs) = &axes[axis];
         &pairs[starts[i]..starts[i + 1]]
     };
+    // A block of X_BLOCK voxels `s` apart from x0 is regular when each reads the same taps as
+    // the first, one output column further on.
+    let regular = |x0: usize| {
+        let first = pairs(2, x0);
+        x0 + s * (X_BLOCK - 1) < w
+            && (1..X_BLOCK).all(|v| {
+                let other = pairs(2, x0 + v * s);
+                other.len() == first.len() && other.iter().zip(first).all(|(p, q)| p.0 == q.0 && p.1 == q.1 + v)
+            })
+    };
+    let store = |gx: &mut [f32], x: usize, y: usize, chunk: usize, acc: &Lanes| {
+        gx[(y * w + x) * c_pad + chunk..][..LANES].copy_from_slice(acc);
+    };
+    let mut done = vec![false; w];
     for y in 0..h {
-        for x in 0..w {
-            for chunk in (0..c_pad).step_by(LANES) {
-                let mut acc = [0.0f32; LANES];
-                for &(a, oz) in pairs(0, z) {
-                    for &(b, oy) in pairs(1, y) {
-                        for &(c, ox) in pairs(2, x) {
-                            let k = (a * kh + b) * kw + c;
-                            let gs = &grad[((oz * oh + oy) * ow + ox) * o..][..o];
-                            let wk = &wt[k * o * c_pad..][..o * c_pad];
-                            for (oc, &gv) in gs.iter().enumerate() {
-                                fma(&mut acc, gv, lanes(wk, oc * c_pad + chunk));
-                            }
-                        }
+        let (zp, yp) = (pairs(0, z), pairs(1, y));
+        done.fill(false);
+        for x0 in 0..w {
+            if done[x0] {
+                continue;
+            }
+            let xs: Vec<usize> = if regular(x0) { (0..X_BLOCK).map(|v| x0 + v * s).collect() } else { vec![x0] };
+            for chunk in (0..c_pad).step_by(2 * LANES) {
+                let pair = chunk + LANES < c_pad;
+                if xs.len() == X_BLOCK && pair {
+                    let acc = input_grad_block::<X_BLOCK, 2>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
+                    for (v, acc) in acc.iter().enumerate() {
+                        store(gx, xs[v], y, chunk, &acc[0]);
+                        store(gx, xs[v], y, chunk + LANES, &acc[1]);
+                    }
+                } else if xs.len() == X_BLOCK {
+                    let acc = input_grad_block::<X_BLOCK, 1>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
+                    for (v, [acc]) in acc.iter().enumerate() {
+                        store(gx, xs[v], y, chunk, acc);
+                    }
+                } else {
+                    for chunk in (chunk..c_pad.min(chunk + 2 * LANES)).step_by(LANES) {
+                        let [[acc]] = input_grad_block::<1, 1>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
+                        store(gx, x0, y, chunk, &acc);
                     }
                 }
-                gx[(y * w + x) * c_pad + chunk..][..LANES].copy_from_slice(&acc);
+            }
+            for &x in &xs {
+                done[x] = true;
             }
         }
     }
@@ -375,11 +501,26 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
     let out_size = g.output().expect("valid geometry");
     let (_, nw, ng) = g.lengths().expect("valid geometry");
     assert_eq!((weight.len(), grad.len()), (nw, ng), "conv3d input_grad: slice lengths");
-    let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
+    let (c, o) = (g.in_channels, g.out_channels);
+    if g.stride == [1; 3] && (0..3).all(|i| g.padding[i] < g.kernel[i]) {
+        // At stride 1 the input gradient is a convolution of `grad` with the kernel flipped
+        // and in/out swapped, padded by `kernel - 1 - padding`: the forward's blocking over
+        // output voxels (any run of them, not only voxels a stride apart) then serves it.
+        let flipped = Geometry {
+            batch: g.batch,
+            in_channels: o,
+            out_channels: c,
+            input: out_size,
+            kernel: g.kernel,
+            stride: [1; 3],
+            padding: [0, 1, 2].map(|i| g.kernel[i] - 1 - g.padding[i]),
+        };
+        // The flipped convolution's own forward layout, `[taps, its in = o, its out = c]`.
+        return forward_laid_out(&flipped, grad, &relayout_weight(g, weight, WeightLayout::OutIn, Taps::Flipped));
+    }
     let c_pad = c.div_ceil(LANES) * LANES;
     let grad_cl = pad_channels_last(grad, g.batch, o, out_size, [0; 3], o);
-    // [taps, out, in (padded)]: the in channels of one (tap, out) pair contiguous.
-    let wt = relayout_weight(g, weight, taps * o * c_pad, |oc, ic, k| (k * o + oc) * c_pad + ic);
+    let wt = relayout_weight(g, weight, WeightLayout::OutIn, Taps::AsIs);
     let axes = [0, 1, 2].map(|i| covering(g.input[i], out_size[i], g.kernel[i], g.stride[i], g.padding[i]));
     let [d, h, w] = g.input;
     let item_grad = out_size.iter().product::<usize>() * o;
@@ -393,28 +534,40 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
     to_channels_first(&gx, g.batch, c, g.input, g.input, [0; 3], c_pad)
 }
 
-/// `N` input channels from `ic` times one chunk of `LANES` output channels of one tap, summed
-/// over the output voxels in registers.
+/// `N` input channels from `ic` times `CH` chunks of `LANES` output channels from `chunk` of
+/// tap `k`, summed over the output voxels in registers, then added to `out` (`[taps, in,
+/// out (padded)]`).
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn weight_block<const N: usize>(
+fn weight_block<const N: usize, const CH: usize>(
+    out: &mut [f32],
     x: &[f32],
     grad: &[f32],
     rows: &[usize],
-    offset: usize,
+    (k, offset): (usize, usize),
     c: usize,
     o_pad: usize,
     ic: usize,
     chunk: usize,
-) -> [Lanes; N] {
-    let mut acc = [[0.0f32; LANES]; N];
+) {
+    let mut acc = [[[0.0f32; LANES]; CH]; N];
     for (z, &row) in rows.iter().enumerate() {
-        let gv = lanes(grad, z * o_pad + chunk);
+        let gz = &grad[z * o_pad + chunk..][..CH * LANES];
         let xs = &x[(row + offset) * c + ic..][..N];
         for i in 0..N {
-            fma(&mut acc[i], xs[i], gv);
+            for h in 0..CH {
+                fma(&mut acc[i][h], xs[i], lanes(gz, h * LANES));
+            }
         }
     }
-    acc
+    for (i, sums) in acc.iter().enumerate() {
+        for (h, s) in sums.iter().enumerate() {
+            let at = (k * c + ic + i) * o_pad + chunk + h * LANES;
+            for (o, s) in out[at..at + LANES].iter_mut().zip(s) {
+                *o += s;
+            }
+        }
+    }
 }
 
 multiversion!(weight_grad_item(
@@ -446,22 +599,23 @@ fn weight_grad_tile(
     o_pad: usize,
 ) {
     for (k, &offset) in offsets.iter().enumerate() {
-        for chunk in (0..o_pad).step_by(LANES) {
+        let tap = (k, offset);
+        // Pairs of chunks (the last one alone when their number is odd).
+        for chunk in (0..o_pad).step_by(2 * LANES) {
+            let pair = chunk + LANES < o_pad;
             let mut ic = 0;
-            let mut add = |ic: usize, sums: &[Lanes]| {
-                for (i, s) in sums.iter().enumerate() {
-                    let at = (k * c + ic + i) * o_pad + chunk;
-                    for j in 0..LANES {
-                        acc[at + j] += s[j];
-                    }
-                }
-            };
             while ic + CHANNELS <= c {
-                add(ic, &weight_block::<CHANNELS>(x, grad, rows, offset, c, o_pad, ic, chunk));
+                if pair {
+                    weight_block::<CHANNELS, 2>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+                } else {
+                    weight_block::<CHANNELS, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+                }
                 ic += CHANNELS;
             }
             while ic < c {
-                add(ic, &weight_block::<1>(x, grad, rows, offset, c, o_pad, ic, chunk));
+                for chunk in (chunk..o_pad.min(chunk + 2 * LANES)).step_by(LANES) {
+                    weight_block::<1, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+                }
                 ic += 1;
             }
         }
@@ -506,4 +660,86 @@ pub fn weight_grad(g: &Geometry, x: &[f32], grad: &[f32]) -> Vec<f32> {
     let mut out = vec![0.0f32; nw];
     for_each_weight(g, |oc, ic, k, at| out[at] = acc[(k * c + ic) * o_pad + oc]);
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn values(n: usize, seed: u32) -> Vec<f32> {
+        (0..n)
+            .map(|i| {
+                ((i as u32).wrapping_mul(2_654_435_761).wrapping_add(seed) >> 8) as f32 / (1u32 << 24) as f32 - 0.5
+            })
+            .collect()
+    }
+
+    /// `f(b, o, c, out_voxel, x_voxel, tap)` for every term of the naive convolution sum.
+    fn naive_terms(g: &Geometry, mut f: impl FnMut(usize, usize, usize, usize, usize, usize)) {
+        let out = g.output().unwrap();
+        let [d, h, w] = g.input;
+        let [kd, kh, kw] = g.kernel;
+        for b in 0..g.batch {
+            for (oz, oy, ox) in
+                (0..out[0]).flat_map(|z| (0..out[1]).flat_map(move |y| (0..out[2]).map(move |x| (z, y, x))))
+            {
+                for (a, bb, cc) in (0..kd).flat_map(|a| (0..kh).flat_map(move |b| (0..kw).map(move |c| (a, b, c)))) {
+                    let iz = (oz * g.stride[0] + a) as isize - g.padding[0] as isize;
+                    let iy = (oy * g.stride[1] + bb) as isize - g.padding[1] as isize;
+                    let ix = (ox * g.stride[2] + cc) as isize - g.padding[2] as isize;
+                    if iz < 0 || iy < 0 || ix < 0 || iz >= d as isize || iy >= h as isize || ix >= w as isize {
+                        continue;
+                    }
+                    let xv = ((iz as usize) * h + iy as usize) * w + ix as usize;
+                    let ov = (oz * out[1] + oy) * out[2] + ox;
+                    for o in 0..g.out_channels {
+                        for c in 0..g.in_channels {
+                            f(b, o, c, ov, xv, (a * kh + bb) * kw + cc);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    fn close(a: &[f32], b: &[f32], what: &str) {
+        assert_eq!(a.len(), b.len(), "{what}: lengths");
+        for (i, (x, y)) in a.iter().zip(b).enumerate() {
+            assert!((x - y).abs() <= 1e-4 * (1.0 + y.abs()), "{what}[{i}]: {x} vs naive {y}");
+        }
+    }
+
+    /// The three kernels against the naive sums, for strides 1 to 4, channel counts that leave
+    /// partial SIMD chunks or an odd number of them, and more voxels than one block.
+    #[test]
+    fn kernels_match_naive_sums() {
+        let geometries = [
+            (2, 3, 5, [5, 6, 7], [3, 3, 3], [1, 1, 1], [1, 1, 1]),
+            (1, 16, 19, [4, 5, 6], [3, 3, 3], [1, 1, 1], [1, 1, 1]),
+            (2, 9, 33, [6, 6, 6], [4, 4, 4], [2, 2, 2], [1, 1, 1]),
+            (1, 1, 16, [7, 6, 5], [3, 2, 3], [1, 2, 1], [0, 1, 1]),
+            (2, 32, 8, [4, 4, 4], [4, 4, 4], [4, 4, 4], [0, 0, 0]),
+            // Strided input gradients wide enough for blocks of voxels along w.
+            (1, 24, 5, [3, 5, 16], [4, 4, 4], [2, 2, 2], [1, 1, 1]),
+            (2, 8, 16, [4, 4, 13], [3, 3, 3], [1, 1, 2], [1, 1, 1]),
+            (1, 16, 32, [2, 3, 20], [3, 3, 4], [2, 1, 3], [1, 0, 1]),
+        ];
+        for (batch, c, o, input, kernel, stride, padding) in geometries {
+            let g = Geometry { batch, in_channels: c, out_channels: o, input, kernel, stride, padding };
+            let (nx, nw, ng) = g.lengths().unwrap();
+            let (x, w, grad) = (values(nx, 1), values(nw, 2), values(ng, 3));
+            let (vin, vout, taps) = (input.iter().product::<usize>(), ng / (batch * o), g.taps());
+            let (mut out, mut gx, mut gw) = (vec![0.0f32; ng], vec![0.0f32; nx], vec![0.0f32; nw]);
+            naive_terms(&g, |b, oc, ic, ov, xv, k| {
+                let (oi, xi, wi) = ((b * o + oc) * vout + ov, (b * c + ic) * vin + xv, (oc * c + ic) * taps + k);
+                out[oi] += w[wi] * x[xi];
+                gx[xi] += w[wi] * grad[oi];
+                gw[wi] += x[xi] * grad[oi];
+            });
+            let what = format!("{g:?}");
+            close(&forward(&g, &x, &w), &out, &format!("forward {what}"));
+            close(&input_grad(&g, &w, &grad), &gx, &format!("input_grad {what}"));
+            close(&weight_grad(&g, &x, &grad), &gw, &format!("weight_grad {what}"));
+        }
+    }
 }

@@ -1,11 +1,17 @@
-//! Host kernels of the `deformnet` crate on plain `f32` slices, in their own crate so that they are
-//! compiled with optimizations (and auto-vectorized) under every profile: the main crate's dev
-//! profile is at opt-level 1, where LLVM does not vectorize loops.
+//! Host kernels of the `deformnet` crate on plain `f32` slices and points, in their own crate so
+//! that they are compiled with optimizations (and auto-vectorized) under every profile: the main
+//! crate's dev profile is at opt-level 1, where LLVM does not vectorize loops.
 //!
 //! [`conv3d`] is a direct 3D convolution (cross-correlation, groups 1, dilation 1) with its input
 //! and weight gradients. Burn's layout (`[batch, channels, d, h, w]`, weights
 //! `[out, in, kd, kh, kw]`) at the boundary; inside, channels-last with the padding materialized,
 //! so that every kernel tap reads one contiguous row of channels and the innermost loop runs
-//! over output (or input) channels with the weights in L1. No im2col matrix is built.
+//! over output (or input) channels with the weights in L1. No im2col matrix is built. Each
+//! kernel keeps a block of voxels times two 8-lane chunks of channels in registers (up to 12
+//! accumulators), so that FMAs do not wait on each other.
+//!
+//! [`assignment`] is the exact Earth Mover's assignment of two clouds of up to a few thousand
+//! points on their full cost matrix (auction, then Jonker-Volgenant, with SIMD row scans).
 
+pub mod assignment;
 pub mod conv3d;

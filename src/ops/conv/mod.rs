@@ -76,10 +76,11 @@ pub use transpose3d::TransposeGeometry;
 
 /// Above this many input x output channels a 2D layer stays on burn's op: flex's im2col + GEMM
 /// forward then beats the direct kernel by more than the backward gains. Measured on flex, batch
-/// 16, forward + backward, direct / burn: 3 -> 32 at 128^2 0.69, 32 -> 64 at 64^2 0.55, 64 -> 128
-/// at 32^2 0.86, 128 -> 256 at 16^2 1.46, 256 -> 256 at 8^2 1.80, Inception 1x1 64 -> 16 and 3x3
-/// 16 -> 24 at 16^2 0.41 and 0.40 (`examples/conv_timing.rs`).
-pub const DIRECT_2D_MAX_CHANNEL_PRODUCT: usize = 64 * 128;
+/// 16, forward + backward, direct / burn, after the kernels' register blocking (sixth session):
+/// 3 -> 32 at 128^2 0.51, 32 -> 64 at 64^2 0.32, 64 -> 128 at 32^2 0.44, 128 -> 256 at 16^2
+/// 0.70, 256 -> 256 at 8^2 1.18, Inception 1x1 64 -> 16 and 3x3 16 -> 24 at 16^2 0.23 and 0.27
+/// (`examples/conv_timing.rs`).
+pub const DIRECT_2D_MAX_CHANNEL_PRODUCT: usize = 128 * 256;
 
 /// Runs burn's `Conv2d` module through [`conv2d`] (the same kernels as the 3D convolutions).
 pub trait Conv2dFast {

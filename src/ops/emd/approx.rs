@@ -147,6 +147,18 @@ impl Prepared {
     /// Runs the auction as `options` say; the auction itself comes back for its prices and
     /// candidates.
     pub(crate) fn auction<'a>(&'a self, x: &'a [Vec3], options: &AuctionOptions) -> (Auction<'a>, AuctionOutcome) {
+        let (auction, outcome) = self.auction_within(x, options, usize::MAX);
+        (auction, outcome.expect("an auction without a search budget always finishes"))
+    }
+
+    /// [`auction`](Self::auction), giving up (`None`) once its searches outside the candidates
+    /// have visited more than `search_budget` columns.
+    pub(crate) fn auction_within<'a>(
+        &'a self,
+        x: &'a [Vec3],
+        options: &AuctionOptions,
+        search_budget: usize,
+    ) -> (Auction<'a>, Option<AuctionOutcome>) {
         let n = x.len() as f64;
         let floor = MIN_EPSILON * self.extent;
         let stop = match options.final_epsilon {
@@ -155,6 +167,7 @@ impl Prepared {
         };
         let start = (self.nearest_sum / n).max(START_EPSILON * self.extent);
         let mut auction = Auction::new(x, &self.tree, &self.graph, &self.radius);
+        auction.limit_search(search_budget);
         let outcome = auction.run(start, options.epsilon_factor, floor, stop);
         (auction, outcome)
     }

@@ -17,7 +17,7 @@
 
 use super::graph::{Graph, cost};
 use super::lap::NONE;
-use super::tree::{ColumnTree, NO_CHILD, box_dist2};
+use super::tree::{ColumnTree, LEAF, NO_CHILD, box_dist2};
 use crate::geometry::Vec3;
 
 /// Tree nodes a search may open before it scans all columns instead: where the transport is
@@ -126,6 +126,11 @@ pub(crate) struct Auction<'a> {
     /// Column coordinates by axis, in tree order, for the scans.
     columns: [Vec<f64>; 3],
     bids: usize,
+    /// Columns the searches outside the candidates may have visited (a tree node counts as
+    /// its leaf size): the auction's work beyond the bids themselves.
+    searched: usize,
+    /// The run gives up once `searched` exceeds this.
+    search_budget: usize,
 }
 
 impl<'a> Auction<'a> {
@@ -147,12 +152,21 @@ impl<'a> Auction<'a> {
             global: true,
             columns: [0, 1, 2].map(|a| tree.pos.iter().map(|q| q[a]).collect()),
             bids: 0,
+            searched: 0,
+            search_budget: usize::MAX,
         }
+    }
+
+    /// Makes [`run`](Self::run) give up (`None`) once its searches outside the candidates have
+    /// visited more than `budget` columns: where transport is not local they cost the most.
+    pub(crate) fn limit_search(&mut self, budget: usize) {
+        self.search_budget = budget;
     }
 
     /// Phases from `eps0`, dividing epsilon by `factor` (never below `floor > 0`), until
     /// `stop` is met. A phase bids over all columns once `n epsilon` is within the target.
-    pub(crate) fn run(&mut self, eps0: f64, factor: f64, floor: f64, stop: Stop) -> AuctionOutcome {
+    /// `None` only past a search budget ([`limit_search`](Self::limit_search)).
+    pub(crate) fn run(&mut self, eps0: f64, factor: f64, floor: f64, stop: Stop) -> Option<AuctionOutcome> {
         let n = self.x.len();
         let nf = n as f64;
         let mut eps = eps0.max(floor);
@@ -175,8 +189,8 @@ impl<'a> Auction<'a> {
                 war = true;
             }
             let global = global || war;
-            if global {
-                self.phase(eps, true, usize::MAX, &mut queue);
+            if global && !self.phase(eps, true, usize::MAX, &mut queue) {
+                return None;
             }
             self.global = true; // the bounds below look at all columns
             // A phase that bid over all columns throughout ends in epsilon-CS: gap <= n eps.
@@ -191,12 +205,15 @@ impl<'a> Auction<'a> {
                 }
                 Stop::Relative { .. } => None,
             };
+            if self.searched > self.search_budget {
+                return None;
+            }
             if let Some((total, bound)) = certified {
-                return AuctionOutcome {
+                return Some(AuctionOutcome {
                     matching: self.row_match.clone(),
                     total_cost: total,
                     gap_bound: eps_gap.min((total - bound).max(0.0)),
-                };
+                });
             }
             // No finer than the target needs: the first epsilon at which n epsilon fits.
             let needed = match stop {
@@ -227,7 +244,8 @@ impl<'a> Auction<'a> {
         Graph::from_parts(start, cols, costs)
     }
 
-    /// One phase from an empty assignment; false if it gave up after `max_bids`.
+    /// One phase from an empty assignment; false if it gave up after `max_bids` or past the
+    /// search budget.
     fn phase(&mut self, eps: f64, global: bool, max_bids: usize, queue: &mut Vec<u32>) -> bool {
         self.row_match.fill(NONE);
         self.col_match.fill(NONE);
@@ -246,7 +264,7 @@ impl<'a> Auction<'a> {
             if let Some(old) = self.bid(i as usize, eps) {
                 queue.push(old);
             }
-            if self.bids > limit {
+            if self.bids > limit || self.searched > self.search_budget {
                 return false;
             }
         }
@@ -338,12 +356,14 @@ impl<'a> Auction<'a> {
             return (w1, j1, o);
         }
         // Search the outside; the best outside columns join the candidates while there is room.
+        self.searched += SEARCH_NODES * LEAF;
         let found = match self.best_outside(i, SEARCH_NODES) {
             Ok(found) => found,
             // The bounds prune little here: scan every column from what was found so far
             // (a hair below, so that rounding cannot drop those columns).
             Err(partial) => {
                 let f = partial[LEARN].0;
+                self.searched += self.x.len();
                 self.scan_outside(i, f - 1e-9 * (1.0 + f.abs()))
             }
         };

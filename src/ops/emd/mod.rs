@@ -4,9 +4,10 @@
 //! distance (not squared), reported as the mean matched distance:
 //! `EMD(X, Y) = min over permutations m of (1/n) sum_i |x_i - y_m(i)|`.
 //!
-//! - [`emd_exact`]: the optimal matching, for evaluation. The auction's prices and
-//!   candidates, finished by sparse Jonker-Volgenant and certified optimal by the dual over
-//!   all pairs.
+//! - [`emd_exact`]: the optimal matching, for evaluation. Up to 2048 points on the full
+//!   cost matrix (`deformnet_kernels::assignment`: an f32 auction for the prices, Jonker-Volgenant in f64, SIMD
+//!   row scans); above, the auction's prices and candidates, finished by sparse
+//!   Jonker-Volgenant. Either way certified optimal by the dual over all pairs.
 //! - [`emd_approx`]: an epsilon-scaling auction, guaranteed within
 //!   [`AuctionOptions::relative_gap`] (default 1%) of optimal, for training.
 //! - [`emd_loss`]: the differentiable loss for a given matching (burn `gather`, gradients

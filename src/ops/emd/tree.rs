@@ -14,7 +14,7 @@ use rayon::prelude::*;
 
 use crate::geometry::Vec3;
 
-const LEAF: usize = 8;
+pub(crate) const LEAF: usize = 8;
 pub(crate) const NO_CHILD: u32 = u32::MAX;
 
 #[derive(Debug, Clone)]
