@@ -421,8 +421,43 @@ fn input_grad_block<const N: usize, const CH: usize>(
     acc
 }
 
-/// Voxels of x's gradient blocked together along w.
-const X_BLOCK: usize = 4;
+/// Voxels of x's gradient blocked together along w, largest first: 6 (12 accumulators with
+/// two chunks of channels), then 2 for what is left of a run, then 1.
+const X_BLOCKS: [usize; 3] = [6, 2, 1];
+
+/// One block of `N` voxels from `x0`, `stride` apart along w at row `y`, over every chunk of
+/// channels (two at a time), stored into the slab `gx`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn input_grad_run<const N: usize>(
+    gx: &mut [f32],
+    grad: &[f32],
+    wt: &[f32],
+    pairs: [&[(usize, usize)]; 3],
+    g: &Geometry,
+    c_pad: usize,
+    (x0, y): (usize, usize),
+) {
+    let (w, s) = (g.input[2], g.stride[2]);
+    let [zp, yp, xp] = pairs;
+    let mut store = |v: usize, chunk: usize, acc: &Lanes| {
+        gx[(y * w + x0 + v * s) * c_pad + chunk..][..LANES].copy_from_slice(acc);
+    };
+    for chunk in (0..c_pad).step_by(2 * LANES) {
+        if chunk + LANES < c_pad {
+            let acc = input_grad_block::<N, 2>(grad, wt, zp, yp, xp, g, c_pad, chunk);
+            for (v, acc) in acc.iter().enumerate() {
+                store(v, chunk, &acc[0]);
+                store(v, chunk + LANES, &acc[1]);
+            }
+        } else {
+            let acc = input_grad_block::<N, 1>(grad, wt, zp, yp, xp, g, c_pad, chunk);
+            for (v, [acc]) in acc.iter().enumerate() {
+                store(v, chunk, acc);
+            }
+        }
+    }
+}
 
 multiversion!(input_grad_slab(
     gx: &mut [f32],
@@ -442,18 +477,17 @@ multiversion!(input_grad_slab(
         let (starts, pairs) = &axes[axis];
         &pairs[starts[i]..starts[i + 1]]
     };
-    // A block of X_BLOCK voxels `s` apart from x0 is regular when each reads the same taps as
-    // the first, one output column further on.
-    let regular = |x0: usize| {
+    // A block of `n` voxels `s` apart from x0, none done yet, is regular when each reads the
+    // same taps as the first, one output column further on.
+    let regular = |x0: usize, n: usize, done: &[bool]| {
         let first = pairs(2, x0);
-        x0 + s * (X_BLOCK - 1) < w
-            && (1..X_BLOCK).all(|v| {
+        x0 + s * (n - 1) < w
+            && (1..n).all(|v| {
                 let other = pairs(2, x0 + v * s);
-                other.len() == first.len() && other.iter().zip(first).all(|(p, q)| p.0 == q.0 && p.1 == q.1 + v)
+                !done[x0 + v * s]
+                    && other.len() == first.len()
+                    && other.iter().zip(first).all(|(p, q)| p.0 == q.0 && p.1 == q.1 + v)
             })
-    };
-    let store = |gx: &mut [f32], x: usize, y: usize, chunk: usize, acc: &Lanes| {
-        gx[(y * w + x) * c_pad + chunk..][..LANES].copy_from_slice(acc);
     };
     let mut done = vec![false; w];
     for y in 0..h {
@@ -463,29 +497,15 @@ multiversion!(input_grad_slab(
             if done[x0] {
                 continue;
             }
-            let xs: Vec<usize> = if regular(x0) { (0..X_BLOCK).map(|v| x0 + v * s).collect() } else { vec![x0] };
-            for chunk in (0..c_pad).step_by(2 * LANES) {
-                let pair = chunk + LANES < c_pad;
-                if xs.len() == X_BLOCK && pair {
-                    let acc = input_grad_block::<X_BLOCK, 2>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
-                    for (v, acc) in acc.iter().enumerate() {
-                        store(gx, xs[v], y, chunk, &acc[0]);
-                        store(gx, xs[v], y, chunk + LANES, &acc[1]);
-                    }
-                } else if xs.len() == X_BLOCK {
-                    let acc = input_grad_block::<X_BLOCK, 1>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
-                    for (v, [acc]) in acc.iter().enumerate() {
-                        store(gx, xs[v], y, chunk, acc);
-                    }
-                } else {
-                    for chunk in (chunk..c_pad.min(chunk + 2 * LANES)).step_by(LANES) {
-                        let [[acc]] = input_grad_block::<1, 1>(grad, wt, zp, yp, pairs(2, x0), g, c_pad, chunk);
-                        store(gx, x0, y, chunk, &acc);
-                    }
-                }
+            let n = X_BLOCKS.into_iter().find(|&n| regular(x0, n, &done)).unwrap_or(1);
+            let at = [zp, yp, pairs(2, x0)];
+            match n {
+                6 => input_grad_run::<6>(gx, grad, wt, at, g, c_pad, (x0, y)),
+                2 => input_grad_run::<2>(gx, grad, wt, at, g, c_pad, (x0, y)),
+                _ => input_grad_run::<1>(gx, grad, wt, at, g, c_pad, (x0, y)),
             }
-            for &x in &xs {
-                done[x] = true;
+            for v in 0..n {
+                done[x0 + v * s] = true;
             }
         }
     }

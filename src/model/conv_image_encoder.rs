@@ -2,10 +2,10 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::{Linear, LinearConfig, PaddingConfig2d};
-use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 use crate::Error;
+use crate::ops::activation::leaky_relu;
 use crate::ops::conv::Conv2dFast;
 
 /// The reference network's image encoder: `Conv2d` k3 s2 p1 layers (each halves the image,

@@ -4,12 +4,12 @@
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::{Linear, LinearConfig};
-use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 use super::inception::{InceptionTrunk, InceptionTrunkConfig};
 use super::{FfdHead, FfdHeadConfig, UNetDecoder, UNetDecoderConfig, VoxelEncoder, VoxelEncoderConfig, fuse_tiled};
 use crate::Error;
+use crate::ops::activation::leaky_relu;
 
 /// The whole network. The voxel encoder goes from the template grid (`grid_size`^3) down to the
 /// lattice resolution (`lattice_size`^3) by its strides; the image feature is tiled over that

@@ -3,10 +3,10 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
 use burn::nn::conv::{Conv3d, Conv3dConfig, ConvTranspose3d, ConvTranspose3dConfig};
-use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 use crate::Error;
+use crate::ops::activation::leaky_relu;
 
 /// The 3D U-Net decoder: a bottleneck convolution on the fused input, then per level an
 /// upsampling `ConvTranspose3d` (k4 s2 p1: doubles the resolution), the encoder's skip of that

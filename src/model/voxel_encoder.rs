@@ -3,10 +3,10 @@ use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
 use burn::nn::conv::{Conv3d, Conv3dConfig};
-use burn::tensor::activation::leaky_relu;
 use burn::tensor::{Device, Tensor};
 
 use crate::Error;
+use crate::ops::activation::leaky_relu;
 
 /// A stack of 3D convolutions (each + LeakyReLU) over an occupancy grid, keeping every level's
 /// activation for the decoder's skip connections.
