@@ -20,8 +20,10 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Cube, Dispatch, Flex, TensorMetadata, backend_extension};
-use burn::tensor::{DType, Tensor, TensorData};
+use burn::tensor::{Tensor, TensorData};
 use rayon::prelude::*;
+
+use crate::ops::flex_slices::{contiguous_f32, values};
 
 /// `x` where `x >= 0`, else `negative_slope * x`, as `burn::tensor::activation::leaky_relu`,
 /// with a backward of one pass (see the module docs).
@@ -82,10 +84,10 @@ impl LeakyReluOps for Flex {
     }
 
     fn leaky_relu_input_grad(x: FloatTensor<Self>, grad: FloatTensor<Self>, negative_slope: f64) -> FloatTensor<Self> {
-        if x.dtype() != DType::F32 || grad.dtype() != DType::F32 || x.shape() != grad.shape() {
-            return burn_ops::input_grad::<Self>(x, grad, negative_slope);
-        }
-        let (x, grad) = (x.to_contiguous(), grad.to_contiguous());
+        let (x, grad) = match (contiguous_f32(&x), contiguous_f32(&grad)) {
+            (Some(xc), Some(gc)) if x.shape() == grad.shape() => (xc, gc),
+            _ => return burn_ops::input_grad::<Self>(x, grad, negative_slope),
+        };
         let (xs, gs) = (values(&x), values(&grad));
         let slope = negative_slope as f32;
         let mut out = vec![0.0f32; xs.len()];
@@ -99,10 +101,6 @@ impl LeakyReluOps for Flex {
         );
         FlexTensor::from_data(TensorData::new(out, x.shape()))
     }
-}
-
-fn values(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>().expect("a contiguous f32 tensor")
 }
 
 impl<B: Backend + LeakyReluOps, C: CheckpointStrategy> LeakyReluOps for Autodiff<B, C> {

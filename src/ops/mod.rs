@@ -8,6 +8,7 @@ pub mod chamfer;
 pub mod conv;
 pub mod emd;
 pub mod ffd;
+mod flex_slices;
 pub mod host;
 pub mod reduction;
 pub mod regularize;

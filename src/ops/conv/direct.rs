@@ -21,9 +21,11 @@ use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Cube, Flex, TensorMetadata, backend_extension};
+use burn::tensor::TensorData;
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
-use burn::tensor::{DType, TensorData};
 use deformnet_kernels::conv3d::{self as kernel, Geometry};
+
+use crate::ops::flex_slices::{contiguous_f32, values};
 
 /// See the module docs. Shapes: x `[b, c, d, h, w]`, weight `[o, c, kd, kh, kw]`, the output
 /// (and `grad`) `[b, o, do, ho, wo]`.
@@ -136,16 +138,6 @@ macro_rules! burn_ops_backend {
 }
 
 burn_ops_backend!(NdArray, Cube);
-
-/// The flex tensor, contiguous, when it holds f32 (the kernels' type); `None` for another dtype.
-fn contiguous_f32(t: &FlexTensor) -> Option<FlexTensor> {
-    (t.dtype() == DType::F32).then(|| t.to_contiguous())
-}
-
-/// The values of a tensor [`contiguous_f32`] returned, without a copy.
-fn values(t: &FlexTensor) -> &[f32] {
-    t.as_slice::<f32>().expect("a contiguous f32 tensor")
-}
 
 fn flex(values: Vec<f32>, shape: [usize; 5]) -> FlexTensor {
     FlexTensor::from_data(TensorData::new(values, shape))
