@@ -279,19 +279,24 @@ mod tests {
         }
     }
 
-    #[test]
-    fn hungarian_transport_that_is_not_local() {
-        // A sphere's surface against a shifted cube's volume, and a plain shift: every
-        // optimal pair is long compared with the neighbour spacing.
-        let y = random_cloud(150, 41);
-        let sphere: Vec<Vec3> = random_cloud(150, 42)
+    /// `n` points on the sphere of radius 0.5 at the origin (random cloud points pushed out).
+    fn sphere_surface(n: usize, seed: u64) -> Vec<Vec3> {
+        random_cloud(n, seed)
             .iter()
             .map(|p| {
                 let v = p.map(|c| c - 0.5);
                 let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-6);
                 v.map(|c| 0.5 * c / l)
             })
-            .collect();
+            .collect()
+    }
+
+    #[test]
+    fn hungarian_transport_that_is_not_local() {
+        // A sphere's surface against a shifted cube's volume, and a plain shift: every
+        // optimal pair is long compared with the neighbour spacing.
+        let y = random_cloud(150, 41);
+        let sphere = sphere_surface(150, 42);
         let shifted: Vec<Vec3> = random_cloud(150, 43).iter().map(|p| [p[0] + 0.7, p[1], p[2]]).collect();
         for x in [sphere, shifted] {
             let (_, best) = hungarian(&x, &y);
@@ -311,14 +316,7 @@ mod tests {
         let (x, y) = (ref_points("emd_2048_x.npy"), ref_points("emd_2048_y.npy"));
         assert!(sparse(&x, &y, scale(&x, &y), budget(2048)).unwrap().is_some(), "uniform clouds stay sparse");
         let n = 1100;
-        let sphere: Vec<Vec3> = random_cloud(n, 51)
-            .iter()
-            .map(|p| {
-                let v = p.map(|c| c - 0.5);
-                let l = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-6);
-                v.map(|c| 0.5 * c / l)
-            })
-            .collect();
+        let sphere = sphere_surface(n, 51);
         let shifted_box: Vec<Vec3> =
             random_cloud(n, 52).iter().map(|p| [0.5 + 0.3 * p[0], 0.3 * p[1], 0.3 * p[2]]).collect();
         let extent = scale(&sphere, &shifted_box);

@@ -7,11 +7,9 @@ use rayon::prelude::*;
 use super::tree::ColumnTree;
 use crate::geometry::Vec3;
 
-/// Euclidean distance (not squared) in f64, the EMD cost of one pair.
-#[inline]
-pub(crate) fn cost(a: &Vec3, b: &Vec3) -> f64 {
-    dist2(&a.map(|c| c as f64), &b.map(|c| c as f64)).sqrt()
-}
+/// Euclidean distance (not squared) in f64, the EMD cost of one pair: the dense solver's own
+/// (`deformnet_kernels::assignment::cost`), so that both solvers price a pair alike.
+pub(crate) use deformnet_kernels::assignment::cost;
 
 /// Squared distance in f64. Every cost in the solvers is the square root of this, computed
 /// in this order, so that bounds and costs agree to the last bit.
