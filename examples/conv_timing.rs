@@ -10,7 +10,7 @@ mod timing;
 use burn::tensor::module::{conv_transpose3d, conv2d, conv3d};
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
 use burn::tensor::{Device, Distribution, Tensor};
-use deformnet::ops::conv::{self, TransposeGeometry};
+use deformnet::ops::conv::{self, Layout, TransposeGeometry};
 
 struct Layer {
     name: &'static str,
@@ -109,16 +109,24 @@ fn main() {
                 conv3d(x, w.clone(), Some(b.clone()), ConvOptions::new([s; 3], [p; 3], [1; 3], 1))
             }
         };
-        let ours = |x: Tensor<5>| {
+        let ours_in = |x: Tensor<5>, layout: Layout| {
             if l.transposed {
                 let g = TransposeGeometry { stride: [s; 3], padding: [p; 3], padding_out: [0; 3] };
-                conv::conv_transpose3d(x, w.clone(), Some(b.clone()), g).expect("shapes")
+                conv::conv_transpose3d(x, w.clone(), Some(b.clone()), g, layout).expect("shapes")
             } else {
-                conv::conv3d(x, w.clone(), Some(b.clone()), [s; 3], [p; 3]).expect("shapes")
+                conv::conv3d(x, w.clone(), Some(b.clone()), [s; 3], [p; 3], layout).expect("shapes")
             }
         };
+        let ours = |x: Tensor<5>| ours_in(x, Layout::ChannelsFirst);
+        // x is permuted (and copied) once per call, outside the kernels: a network that keeps
+        // its activations channels-last pays nothing for it.
+        let x_last = x.clone().permute([0, 2, 3, 4, 1]).inner().into_data();
+        let x_last = Tensor::<5>::from_data(x_last, &device);
+        let ours_last = |x: Tensor<5>| ours_in(x, Layout::ChannelsLast);
         let only = std::env::var("CONV_TIMING_ONLY").unwrap_or_default();
-        for (who, fwd) in [("burn", &burn_op as &dyn Fn(Tensor<5>) -> Tensor<5>), ("ours", &ours)] {
+        let cases: [(&str, &dyn Fn(Tensor<5>) -> Tensor<5>, &Tensor<5>); 3] =
+            [("burn", &burn_op, &x), ("ours", &ours, &x), ("ours-last", &ours_last, &x_last)];
+        for (who, fwd, x) in cases {
             if !who.contains(&only) {
                 continue;
             }

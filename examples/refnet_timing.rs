@@ -68,12 +68,13 @@ fn main() -> deformnet::Result<()> {
     });
     let inner = device.clone().inner();
     let random = |shape: [usize; 5]| Tensor::<5>::random(shape, Distribution::Uniform(-1.0, 1.0), &inner);
-    let (d2, cat1, d1) = (random([4, 8, 16, 16, 16]), random([4, 8, 32, 32, 32]), random([4, 4, 32, 32, 32]));
+    // Channels-last, as the decoder keeps its activations.
+    let (d2, cat1, d1) = (random([4, 16, 16, 16, 8]), random([4, 32, 32, 32, 8]), random([4, 32, 32, 32, 4]));
     timing::time_case("    up1 ConvTranspose3d 8->4, 16^3 -> 32^3", 2, 20, 5.0, || {
-        let _ = plain.decoder.ups[2].forward_fast(d2.clone()).into_data();
+        let _ = plain.decoder.ups[2].forward_channels_last(d2.clone()).into_data();
     });
     timing::time_case("    dec1 Conv3d 8->4 at 32^3", 2, 20, 5.0, || {
-        let _ = plain.decoder.convs[2].forward_fast(cat1.clone()).into_data();
+        let _ = plain.decoder.convs[2].forward_channels_last(cat1.clone()).into_data();
     });
     timing::time_case("    head Conv3d 4->3 k8 s8, 32^3 -> 4^3", 2, 20, 5.0, || {
         let _ = plain.head.forward(d1.clone()).into_data();

@@ -2,7 +2,12 @@
 //!
 //! `out[b, o, z] = sum_{c, k} w[o, c, k] * x[b, c, z * stride + k - padding]` (zero outside).
 
+use std::borrow::Cow;
+
 use rayon::prelude::*;
+
+#[cfg(target_arch = "x86_64")]
+mod avx512;
 
 /// Sizes of one convolution. The output size per axis is `(input + 2 padding - kernel) / stride + 1`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -135,17 +140,33 @@ fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_orde
     out
 }
 
-/// Channels-first `[batch, channels, d, h, w]` to channels-last with `padding` zeros on every
-/// side: `[batch, d + 2p, h + 2p, w + 2p, stride]`, channels `0..channels` of each row of
-/// `stride >= channels` values filled (the rest zero).
-fn pad_channels_last(
-    x: &[f32],
+/// The order of a volume's values at a kernel's boundary.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Layout {
+    /// `[batch, channels, d, h, w]`, burn's and PyTorch's: converted to rows of channels and back
+    /// around every kernel (a transposing pass each way).
+    ChannelsFirst,
+    /// `[batch, d, h, w, channels]`, the kernels' own: used as it is where no padding is needed,
+    /// else copied row by row.
+    ChannelsLast,
+}
+
+/// A volume as the kernels read it: `[batch, d + 2p, h + 2p, w + 2p, stride]` with `padding`
+/// zeros on every side, channels `0..channels` of each row of `stride >= channels` values filled
+/// (the rest zero). Borrowed when `x` is already that (channels-last, no padding, `stride ==
+/// channels`).
+fn padded_rows<'a>(
+    x: &'a [f32],
+    layout: Layout,
     batch: usize,
     channels: usize,
     size: [usize; 3],
     padding: [usize; 3],
     stride: usize,
-) -> Vec<f32> {
+) -> Cow<'a, [f32]> {
+    if layout == Layout::ChannelsLast && padding == [0; 3] && stride == channels {
+        return Cow::Borrowed(x);
+    }
     let [d, h, w] = size;
     let [dp, hp, wp] = [0, 1, 2].map(|i| size[i] + 2 * padding[i]);
     let item_in = channels * d * h * w;
@@ -160,51 +181,65 @@ fn pad_channels_last(
         let (x, z) = (&x[b * item_in..][..item_in], zp - padding[0]);
         for y in 0..h {
             let row = (y + padding[1]) * wp + padding[2];
-            for c in 0..channels {
-                let src = &x[((c * d + z) * h + y) * w..][..w];
-                for (i, v) in src.iter().enumerate() {
-                    out[(row + i) * stride + c] = *v;
+            match layout {
+                Layout::ChannelsFirst => {
+                    for c in 0..channels {
+                        let src = &x[((c * d + z) * h + y) * w..][..w];
+                        for (i, v) in src.iter().enumerate() {
+                            out[(row + i) * stride + c] = *v;
+                        }
+                    }
+                }
+                Layout::ChannelsLast => {
+                    let src = &x[(z * h + y) * w * channels..][..w * channels];
+                    if stride == channels {
+                        out[row * stride..][..w * channels].copy_from_slice(src);
+                    } else {
+                        for (i, v) in src.chunks_exact(channels).enumerate() {
+                            out[(row + i) * stride..][..channels].copy_from_slice(v);
+                        }
+                    }
                 }
             }
         }
     });
-    out
+    Cow::Owned(out)
 }
 
-/// Channels-last `[batch, d, h, w, stride]` (or a window of a padded one: `offset` and `full`
-/// size; channels `0..channels` of each row) back to channels-first `[batch, channels, d, h, w]`.
-fn to_channels_first(
-    x: &[f32],
-    batch: usize,
-    channels: usize,
-    size: [usize; 3],
-    full: [usize; 3],
-    offset: [usize; 3],
-    stride: usize,
-) -> Vec<f32> {
-    let [d, h, w] = size;
-    let item_in = full.iter().product::<usize>() * stride;
-    let mut out = vec![0.0f32; batch * channels * d * h * w];
-    // One task per (item, channel) volume, so that batch 1 uses every thread too.
-    out.par_chunks_mut(d * h * w).enumerate().for_each(|(task, out)| {
-        let (b, c) = (task / channels, task % channels);
-        let x = &x[b * item_in..][..item_in];
-        for z in 0..d {
-            for y in 0..h {
-                let row = ((z + offset[0]) * full[1] + y + offset[1]) * full[2] + offset[2];
-                let dst = &mut out[(z * h + y) * w..][..w];
-                for (i, v) in dst.iter_mut().enumerate() {
-                    *v = x[(row + i) * stride + c];
+/// Rows of `stride >= channels` values (`[batch, d, h, w, stride]`, channels `0..channels` of
+/// each row) in `layout`; moved as they are when that is already channels-last.
+fn from_rows(x: Vec<f32>, layout: Layout, batch: usize, channels: usize, size: [usize; 3], stride: usize) -> Vec<f32> {
+    let voxels = size.iter().product::<usize>();
+    match layout {
+        Layout::ChannelsLast if stride == channels => x,
+        Layout::ChannelsLast => {
+            let mut out = vec![0.0f32; batch * voxels * channels];
+            out.par_chunks_mut(voxels * channels).zip(x.par_chunks(voxels * stride)).for_each(|(out, x)| {
+                for (o, x) in out.chunks_exact_mut(channels).zip(x.chunks_exact(stride)) {
+                    o.copy_from_slice(&x[..channels]);
                 }
-            }
+            });
+            out
         }
-    });
-    out
+        Layout::ChannelsFirst => {
+            let item_in = voxels * stride;
+            let mut out = vec![0.0f32; batch * channels * voxels];
+            // One task per (item, channel) volume, so that batch 1 uses every thread too.
+            out.par_chunks_mut(voxels).enumerate().for_each(|(task, out)| {
+                let (b, c) = (task / channels, task % channels);
+                let x = &x[b * item_in..][..item_in];
+                for (i, v) in out.iter_mut().enumerate() {
+                    *v = x[i * stride + c];
+                }
+            });
+            out
+        }
+    }
 }
 
 /// SIMD width the kernels are blocked for: 8 f32 lanes (one AVX2 register); channel counts are
 /// padded to a multiple of it inside.
-const LANES: usize = 8;
+pub(crate) const LANES: usize = 8;
 /// Output voxels computed together in the forward, sharing each weight vector loaded (with two
 /// chunks of output channels: 12 accumulators of the 16 AVX2 registers).
 const VOXELS: usize = 6;
@@ -285,7 +320,49 @@ fn forward_block<const N: usize, const CH: usize>(
     acc
 }
 
-multiversion!(forward_slab(
+/// Output voxels blocked together in the forward, largest first: `VOXELS`, then smaller blocks
+/// for what is left of a task (a lone voxel has one accumulator per chunk, and its FMAs wait
+/// on each other).
+pub(crate) const FORWARD_BLOCKS: [usize; 4] = [VOXELS, 4, 2, 1];
+/// Output voxels per tile of the forward: every chunk of output channels is done for a tile
+/// before the next, so that its input rows stay in cache across the chunks.
+pub(crate) const FORWARD_TILE: usize = 16 * VOXELS;
+
+/// The `N` output voxels from `v0` of a tile (rows `rows`), output channels `chunk` (and the
+/// next chunk of `LANES` with `pair`), stored into the tile's `[voxels, o]` output.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) fn forward_run<const N: usize>(
+    out: &mut [f32],
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    (c, o): (usize, usize),
+    (chunk, pair): (usize, bool),
+    v0: usize,
+) {
+    let o_pad = o.div_ceil(LANES) * LANES;
+    let mut store = |v: usize, chunk: usize, acc: &Lanes| {
+        let n = LANES.min(o - chunk);
+        out[(v0 + v) * o + chunk..][..n].copy_from_slice(&acc[..n]);
+    };
+    let rows = &rows[v0..v0 + N];
+    if pair {
+        let acc = forward_block::<N, 2>(x, wt, rows, offsets, c, o_pad, chunk);
+        for (v, acc) in acc.iter().enumerate() {
+            store(v, chunk, &acc[0]);
+            store(v, chunk + LANES, &acc[1]);
+        }
+    } else {
+        let acc = forward_block::<N, 1>(x, wt, rows, offsets, c, o_pad, chunk);
+        for (v, [acc]) in acc.iter().enumerate() {
+            store(v, chunk, acc);
+        }
+    }
+}
+
+multiversion!(forward_task(
     out: &mut [f32],
     x: &[f32],
     wt: &[f32],
@@ -294,68 +371,69 @@ multiversion!(forward_slab(
     c: usize,
     o: usize
 ) {
-    // out: [voxels, o] for the output voxels whose first-tap rows are `rows`.
+    // out: [voxels, o] for the output voxels whose first-tap rows (into all of x) are `rows`.
     let o_pad = o.div_ceil(LANES) * LANES;
-    let store = |out: &mut [f32], v: usize, chunk: usize, acc: &Lanes| {
-        let n = LANES.min(o - chunk);
-        out[v * o + chunk..v * o + chunk + n].copy_from_slice(&acc[..n]);
-    };
-    // Pairs of chunks (the last one alone when their number is odd), then voxels in blocks.
-    for chunk in (0..o_pad).step_by(2 * LANES) {
-        let pair = chunk + LANES < o_pad;
-        let mut v0 = 0;
-        while v0 + VOXELS <= rows.len() {
-            let rows = &rows[v0..v0 + VOXELS];
-            if pair {
-                let acc = forward_block::<VOXELS, 2>(x, wt, rows, offsets, c, o_pad, chunk);
-                for (v, acc) in acc.iter().enumerate() {
-                    store(out, v0 + v, chunk, &acc[0]);
-                    store(out, v0 + v, chunk + LANES, &acc[1]);
+    for (t, rows) in rows.chunks(FORWARD_TILE).enumerate() {
+        let out = &mut out[t * FORWARD_TILE * o..][..rows.len() * o];
+        // Pairs of chunks (the last one alone when their number is odd), then voxels in blocks.
+        for chunk in (0..o_pad).step_by(2 * LANES) {
+            let at = (chunk, chunk + LANES < o_pad);
+            let mut v0 = 0;
+            while v0 < rows.len() {
+                let n = FORWARD_BLOCKS.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
+                match n {
+                    VOXELS => forward_run::<VOXELS>(out, x, wt, rows, offsets, (c, o), at, v0),
+                    4 => forward_run::<4>(out, x, wt, rows, offsets, (c, o), at, v0),
+                    2 => forward_run::<2>(out, x, wt, rows, offsets, (c, o), at, v0),
+                    _ => forward_run::<1>(out, x, wt, rows, offsets, (c, o), at, v0),
                 }
-            } else {
-                let acc = forward_block::<VOXELS, 1>(x, wt, rows, offsets, c, o_pad, chunk);
-                for (v, [acc]) in acc.iter().enumerate() {
-                    store(out, v0 + v, chunk, acc);
-                }
-            }
-            v0 += VOXELS;
-        }
-        for v in v0..rows.len() {
-            for chunk in (chunk..o_pad.min(chunk + 2 * LANES)).step_by(LANES) {
-                let [[acc]] = forward_block::<1, 1>(x, wt, &rows[v..v + 1], offsets, c, o_pad, chunk);
-                store(out, v, chunk, &acc);
+                v0 += n;
             }
         }
     }
 });
 
-/// The convolution. `x`: `[batch, in, d, h, w]`, `weight`: `[out, in, kd, kh, kw]`; returns
-/// `[batch, out, do, ho, wo]`.
+/// Voxels per parallel task: about 8 tasks per thread (so that a slow thread's work is taken
+/// over), whole blocks, and at least one tile's worth where there are few voxels, so that a
+/// large weight is reused across many blocks.
+fn task_voxels(voxels: usize) -> usize {
+    let share = voxels.div_ceil(8 * rayon::current_num_threads());
+    share.div_ceil(VOXELS).max(FORWARD_TILE / VOXELS / 2) * VOXELS
+}
+
+/// The convolution. `x`: `[batch, in, d, h, w]` (or `[batch, d, h, w, in]` channels-last),
+/// `weight`: `[out, in, kd, kh, kw]`; returns `[batch, out, do, ho, wo]` (or `[batch, do, ho,
+/// wo, out]`): x and the output in `layout`.
 ///
 /// # Panics
 /// When the slice lengths do not match `g` (callers validate shapes first).
-pub fn forward(g: &Geometry, x: &[f32], weight: &[f32]) -> Vec<f32> {
+pub fn forward(g: &Geometry, layout: Layout, x: &[f32], weight: &[f32]) -> Vec<f32> {
     let (nx, nw, _) = g.lengths().expect("valid geometry");
     assert_eq!((x.len(), weight.len()), (nx, nw), "conv3d forward: slice lengths");
-    forward_laid_out(g, x, &relayout_weight(g, weight, WeightLayout::InOut, Taps::AsIs))
+    forward_laid_out(g, layout, x, &relayout_weight(g, weight, WeightLayout::InOut, Taps::AsIs))
 }
 
 /// [`forward`] with the weight already in [`WeightLayout::InOut`].
-fn forward_laid_out(g: &Geometry, x: &[f32], wt: &[f32]) -> Vec<f32> {
+fn forward_laid_out(g: &Geometry, layout: Layout, x: &[f32], wt: &[f32]) -> Vec<f32> {
     let out_size = g.output().expect("valid geometry");
     let (c, o) = (g.in_channels, g.out_channels);
-    let xp = pad_channels_last(x, g.batch, c, g.input, g.padding, c);
-    let (rows, offsets) = (g.output_rows(), g.tap_offsets());
-    let item = g.padded().iter().product::<usize>() * c;
-    let [od, oh, ow] = out_size;
-    let slab = oh * ow;
-    let mut out = vec![0.0f32; g.batch * od * slab * o];
-    // One task per output (item, z) slab.
-    out.par_chunks_mut(slab * o).enumerate().for_each(|(task, out)| {
-        let (b, z) = (task / od, task % od);
-        forward_slab(out, &xp[b * item..][..item], wt, &rows[z * slab..][..slab], &offsets, c, o);
+    let xp = padded_rows(x, layout, g.batch, c, g.input, g.padding, c);
+    // Every output voxel's first-tap row in all of x: tasks may span items (at 4^3 an item
+    // has too few voxels to reuse the weight).
+    let (item_rows, offsets) = (g.output_rows(), g.tap_offsets());
+    let item = g.padded().iter().product::<usize>();
+    let rows: Vec<usize> = (0..g.batch).flat_map(|b| item_rows.iter().map(move |r| r + b * item)).collect();
+    let task = task_voxels(rows.len());
+    let mut out = vec![0.0f32; rows.len() * o];
+    out.par_chunks_mut(task * o).zip(rows.par_chunks(task)).for_each(|(out, rows)| {
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { avx512::forward_task(out, &xp, wt, rows, &offsets, c, o) };
+        }
+        forward_task(out, &xp, wt, rows, &offsets, c, o);
     });
-    to_channels_first(&out, g.batch, o, out_size, out_size, [0; 3], o)
+    from_rows(out, layout, g.batch, o, out_size, o)
 }
 
 /// Per coordinate of one axis of x: the (tap, output coordinate) pairs whose window covers it,
@@ -512,12 +590,12 @@ multiversion!(input_grad_slab(
 });
 
 /// The gradient of [`forward`]'s output with respect to x, given the output's gradient `grad`
-/// (`[batch, out, do, ho, wo]`); returns `[batch, in, d, h, w]`. This is also the transposed
-/// convolution of `grad` (with `weight` read as `[in_t, out_t, k]` = `[out, in, k]`).
+/// (`[batch, out, do, ho, wo]`); returns `[batch, in, d, h, w]`, both in `layout`. This is also
+/// the transposed convolution of `grad` (with `weight` read as `[in_t, out_t, k]` = `[out, in, k]`).
 ///
 /// # Panics
 /// When the slice lengths do not match `g` (callers validate shapes first).
-pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
+pub fn input_grad(g: &Geometry, layout: Layout, weight: &[f32], grad: &[f32]) -> Vec<f32> {
     let out_size = g.output().expect("valid geometry");
     let (_, nw, ng) = g.lengths().expect("valid geometry");
     assert_eq!((weight.len(), grad.len()), (nw, ng), "conv3d input_grad: slice lengths");
@@ -536,10 +614,11 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
             padding: [0, 1, 2].map(|i| g.kernel[i] - 1 - g.padding[i]),
         };
         // The flipped convolution's own forward layout, `[taps, its in = o, its out = c]`.
-        return forward_laid_out(&flipped, grad, &relayout_weight(g, weight, WeightLayout::OutIn, Taps::Flipped));
+        let wt = relayout_weight(g, weight, WeightLayout::OutIn, Taps::Flipped);
+        return forward_laid_out(&flipped, layout, grad, &wt);
     }
     let c_pad = c.div_ceil(LANES) * LANES;
-    let grad_cl = pad_channels_last(grad, g.batch, o, out_size, [0; 3], o);
+    let grad_cl = padded_rows(grad, layout, g.batch, o, out_size, [0; 3], o);
     let wt = relayout_weight(g, weight, WeightLayout::OutIn, Taps::AsIs);
     let axes = [0, 1, 2].map(|i| covering(g.input[i], out_size[i], g.kernel[i], g.stride[i], g.padding[i]));
     let [d, h, w] = g.input;
@@ -551,7 +630,7 @@ pub fn input_grad(g: &Geometry, weight: &[f32], grad: &[f32]) -> Vec<f32> {
         let (b, z) = (task / d, task % d);
         input_grad_slab(gx, z, &grad_cl[b * item_grad..][..item_grad], &wt, &axes, g, c_pad);
     });
-    to_channels_first(&gx, g.batch, c, g.input, g.input, [0; 3], c_pad)
+    from_rows(gx, layout, g.batch, c, g.input, c_pad)
 }
 
 /// `N` input channels from `ic` times `CH` chunks of `LANES` output channels from `chunk` of
@@ -643,18 +722,18 @@ fn weight_grad_tile(
 }
 
 /// The gradient of [`forward`]'s output with respect to the weight, given x and the output's
-/// gradient `grad`; returns `[out, in, kd, kh, kw]`.
+/// gradient `grad`, both in `layout`; returns `[out, in, kd, kh, kw]`.
 ///
 /// # Panics
 /// When the slice lengths do not match `g` (callers validate shapes first).
-pub fn weight_grad(g: &Geometry, x: &[f32], grad: &[f32]) -> Vec<f32> {
+pub fn weight_grad(g: &Geometry, layout: Layout, x: &[f32], grad: &[f32]) -> Vec<f32> {
     let out_size = g.output().expect("valid geometry");
     let (nx, nw, ng) = g.lengths().expect("valid geometry");
     assert_eq!((x.len(), grad.len()), (nx, ng), "conv3d weight_grad: slice lengths");
     let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
     let o_pad = o.div_ceil(LANES) * LANES;
-    let xp = pad_channels_last(x, g.batch, c, g.input, g.padding, c);
-    let grad_cl = pad_channels_last(grad, g.batch, o, out_size, [0; 3], o_pad);
+    let xp = padded_rows(x, layout, g.batch, c, g.input, g.padding, c);
+    let grad_cl = padded_rows(grad, layout, g.batch, o, out_size, [0; 3], o_pad);
     let (rows, offsets) = (g.output_rows(), g.tap_offsets());
     let item_padded = g.padded().iter().product::<usize>() * c;
     let item_grad = out_size.iter().product::<usize>() * o_pad;
@@ -729,10 +808,32 @@ mod tests {
         }
     }
 
-    /// The three kernels against the naive sums, for strides 1 to 4, channel counts that leave
-    /// partial SIMD chunks or an odd number of them, and more voxels than one block.
+    #[cfg(target_arch = "x86_64")]
+    fn avx512_on() -> bool {
+        avx512::available()
+    }
+
+    #[cfg(not(target_arch = "x86_64"))]
+    fn avx512_on() -> bool {
+        false
+    }
+
+    /// The 8-lane path too on a CPU with AVX-512 (the only test of this crate that runs
+    /// convolutions, so turning the wide path off does not race another test).
     #[test]
     fn kernels_match_naive_sums() {
+        kernels_match_naive_sums_on_this_path();
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            avx512::allow(false);
+            kernels_match_naive_sums_on_this_path();
+            avx512::allow(true);
+        }
+    }
+
+    /// The three kernels against the naive sums, for strides 1 to 4, channel counts that leave
+    /// partial SIMD chunks or an odd number of them, and more voxels than one block.
+    fn kernels_match_naive_sums_on_this_path() {
         let geometries = [
             (2, 3, 5, [5, 6, 7], [3, 3, 3], [1, 1, 1], [1, 1, 1]),
             (1, 16, 19, [4, 5, 6], [3, 3, 3], [1, 1, 1], [1, 1, 1]),
@@ -756,10 +857,31 @@ mod tests {
                 gx[xi] += w[wi] * grad[oi];
                 gw[wi] += x[xi] * grad[oi];
             });
-            let what = format!("{g:?}");
-            close(&forward(&g, &x, &w), &out, &format!("forward {what}"));
-            close(&input_grad(&g, &w, &grad), &gx, &format!("input_grad {what}"));
-            close(&weight_grad(&g, &x, &grad), &gw, &format!("weight_grad {what}"));
+            let what = format!("{g:?}, AVX-512 {}", avx512_on());
+            let first = Layout::ChannelsFirst;
+            close(&forward(&g, first, &x, &w), &out, &format!("forward {what}"));
+            close(&input_grad(&g, first, &w, &grad), &gx, &format!("input_grad {what}"));
+            close(&weight_grad(&g, first, &x, &grad), &gw, &format!("weight_grad {what}"));
+            // The same sums with x, the output and their gradients channels-last.
+            let last = Layout::ChannelsLast;
+            let (xl, gl) = (channels_last(&x, batch, c), channels_last(&grad, batch, o));
+            close(&forward(&g, last, &xl, &w), &channels_last(&out, batch, o), &format!("forward, last {what}"));
+            close(&input_grad(&g, last, &w, &gl), &channels_last(&gx, batch, c), &format!("input_grad, last {what}"));
+            close(&weight_grad(&g, last, &xl, &gl), &gw, &format!("weight_grad, last {what}"));
         }
+    }
+
+    /// `[batch, channels, voxels...]` as `[batch, voxels..., channels]`.
+    fn channels_last(v: &[f32], batch: usize, channels: usize) -> Vec<f32> {
+        let voxels = v.len() / (batch * channels);
+        let mut out = vec![0.0; v.len()];
+        for b in 0..batch {
+            for c in 0..channels {
+                for i in 0..voxels {
+                    out[(b * voxels + i) * channels + c] = v[(b * channels + c) * voxels + i];
+                }
+            }
+        }
+        out
     }
 }

@@ -3,15 +3,21 @@
 //! crate's dev profile is at opt-level 1, where LLVM does not vectorize loops.
 //!
 //! [`conv3d`] is a direct 3D convolution (cross-correlation, groups 1, dilation 1) with its input
-//! and weight gradients. Burn's layout (`[batch, channels, d, h, w]`, weights
-//! `[out, in, kd, kh, kw]`) at the boundary; inside, channels-last with the padding materialized,
-//! so that every kernel tap reads one contiguous row of channels and the innermost loop runs
-//! over output (or input) channels with the weights in L1. No im2col matrix is built. Each
-//! kernel keeps a block of voxels times two 8-lane chunks of channels in registers (up to 12
-//! accumulators), so that FMAs do not wait on each other.
+//! and weight gradients. At the boundary burn's weight layout (`[out, in, kd, kh, kw]`) and
+//! volumes either channels-first (`[batch, channels, d, h, w]`, burn's) or channels-last
+//! (`[batch, d, h, w, channels]`, which a network keeping its activations that way passes
+//! without conversion); inside, channels-last with the padding materialized, so that every
+//! kernel tap reads one contiguous row of channels and the innermost loop runs over output (or
+//! input) channels. No im2col matrix is built. Each kernel keeps a block of voxels times two
+//! 8-lane chunks of channels in registers (up to 12 accumulators), so that FMAs do not wait on
+//! each other; the forward takes 16-lane AVX-512 registers where the CPU has them (up to 24
+//! accumulators).
+//!
+//! [`activation`] holds LeakyReLU's input gradient, vectorized under every profile.
 //!
 //! [`assignment`] is the exact Earth Mover's assignment of two clouds of up to a few thousand
 //! points on their full cost matrix (auction, then Jonker-Volgenant, with SIMD row scans).
 
+pub mod activation;
 pub mod assignment;
 pub mod conv3d;

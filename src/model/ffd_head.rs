@@ -5,8 +5,9 @@ use burn::nn::conv::{Conv3d, Conv3dConfig};
 use burn::tensor::{Device, Tensor};
 
 /// The control-lattice head: a `Conv3d` whose kernel equals its stride, from the decoder's
-/// grid down to three channels (x, y, z offsets) at the lattice resolution, no activation,
-/// then channels last as [`FfdBasis::deform_grid`](crate::ops::ffd::FfdBasis::deform_grid) takes them.
+/// channels-last grid down to three channels (x, y, z offsets) at the lattice resolution, no
+/// activation, channels last as [`FfdBasis::deform_grid`](crate::ops::ffd::FfdBasis::deform_grid)
+/// takes them.
 #[derive(Config, Debug)]
 pub struct FfdHeadConfig {
     /// Channels of the decoder output.
@@ -34,11 +35,12 @@ impl FfdHead {
     /// `[b, 0, ix, iy, iz]` are (x, y, z).
     ///
     /// # Shapes
-    /// - `grid`: `[B, C, N s, N s, N s]` (`s` the downsample factor)
+    /// - `grid`: `[B, N s, N s, N s, C]` (`s` the downsample factor), channels-last as the
+    ///   [`UNetDecoder`](super::UNetDecoder) gives it
     /// - output: `[B, N, N, N, 3]` indexed `[b, i, j, k, xyz]`: control point `c = i N^2 + j N + k`
     ///   of [`FfdBasis::deform_grid`](crate::ops::ffd::FfdBasis::deform_grid)
     pub fn forward(&self, grid: Tensor<5>) -> Tensor<5> {
-        self.conv.forward_fast(grid).permute([0, 2, 3, 4, 1])
+        self.conv.forward_channels_last(grid)
     }
 }
 
@@ -63,7 +65,8 @@ mod tests {
         let bias = Tensor::from_data(TensorData::new(vec![0.0f32, 10.0, 20.0], [3]), &device);
         head.conv.bias = Some(Param::from_tensor(bias));
         let grid: Vec<f32> = (0..b * g * g * g).map(|v| ((v * 37) % 101) as f32 / 101.0).collect();
-        let out = head.forward(Tensor::from_data(TensorData::new(grid.clone(), [b, 1, g, g, g]), &device));
+        // One channel: the channels-first values are the channels-last ones.
+        let out = head.forward(Tensor::from_data(TensorData::new(grid.clone(), [b, g, g, g, 1]), &device));
         assert_eq!(out.dims(), [b, n, n, n, 3]);
         let out = out.try_into_vec_as::<f32>().unwrap();
         for (idx, &v) in out.iter().enumerate() {

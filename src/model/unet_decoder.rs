@@ -11,7 +11,8 @@ use crate::ops::activation::leaky_relu;
 /// The 3D U-Net decoder: a bottleneck convolution on the fused input, then per level an
 /// upsampling `ConvTranspose3d` (k4 s2 p1: doubles the resolution), the encoder's skip of that
 /// resolution concatenated after it (unless `skips` is false), and a `Conv3d` (k3 p1); every
-/// convolution followed by LeakyReLU.
+/// convolution followed by LeakyReLU. Volumes are channels-last (`[B, D, H, W, C]`), as the
+/// [`VoxelEncoder`](super::VoxelEncoder) gives them.
 #[derive(Config, Debug)]
 pub struct UNetDecoderConfig {
     /// Channels of the fused input (coarsest encoder level plus the tiled image feature).
@@ -86,11 +87,11 @@ impl UNetDecoderConfig {
 
 impl UNetDecoder {
     /// # Shapes
-    /// - `fused`: `[B, C_in, n, n, n]`
+    /// - `fused`: `[B, n, n, n, C_in]`
     /// - `skips`: finest first, as [`VoxelFeatures::skips`](super::VoxelFeatures::skips); the
-    ///   one joined at level `l` (coarsest first) is `[B, skip_channels[l], 2^(l+1) n, ...]`.
+    ///   one joined at level `l` (coarsest first) is `[B, 2^(l+1) n, ..., skip_channels[l]]`.
     ///   Ignored (pass `&[]`) in the no-skip variant.
-    /// - output: `[B, level_channels[L-1], 2^L n, 2^L n, 2^L n]`
+    /// - output: `[B, 2^L n, 2^L n, 2^L n, level_channels[L-1]]`
     ///
     /// # Panics
     /// With skips, when `skips` does not hold one tensor per level (a wiring error).
@@ -99,13 +100,13 @@ impl UNetDecoder {
             assert_eq!(skips.len(), self.ups.len(), "UNetDecoder: one skip per level, finest first");
         }
         let act = |x| leaky_relu(x, self.negative_slope);
-        let mut x = act(self.bottleneck.forward_fast(fused));
+        let mut x = act(self.bottleneck.forward_channels_last(fused));
         for (l, (up, conv)) in self.ups.iter().zip(&self.convs).enumerate() {
-            x = act(up.forward_fast(x));
+            x = act(up.forward_channels_last(x));
             if self.skips {
-                x = Tensor::cat(vec![x, skips[skips.len() - 1 - l].clone()], 1);
+                x = Tensor::cat(vec![x, skips[skips.len() - 1 - l].clone()], 4);
             }
-            x = act(conv.forward_fast(x));
+            x = act(conv.forward_channels_last(x));
         }
         x
     }
@@ -118,13 +119,13 @@ mod tests {
     #[test]
     fn each_level_doubles_the_resolution_with_and_without_skips() {
         let device = Device::flex();
-        let fused = Tensor::<5>::zeros([2, 6, 2, 2, 2], &device);
-        let skips = vec![Tensor::<5>::zeros([2, 1, 8, 8, 8], &device), Tensor::<5>::zeros([2, 3, 4, 4, 4], &device)];
+        let fused = Tensor::<5>::zeros([2, 2, 2, 2, 6], &device);
+        let skips = vec![Tensor::<5>::zeros([2, 8, 8, 8, 1], &device), Tensor::<5>::zeros([2, 4, 4, 4, 3], &device)];
         let with = UNetDecoderConfig::new(6, 5, vec![4, 2], vec![3, 1]).init(&device).unwrap();
-        assert_eq!(with.forward(fused.clone(), &skips).dims(), [2, 2, 8, 8, 8]);
+        assert_eq!(with.forward(fused.clone(), &skips).dims(), [2, 8, 8, 8, 2]);
         assert_eq!(with.convs[0].weight.dims(), [4, 4 + 3, 3, 3, 3]);
         let without = UNetDecoderConfig::new(6, 5, vec![4, 2], vec![]).with_skips(false).init(&device).unwrap();
-        assert_eq!(without.forward(fused, &[]).dims(), [2, 2, 8, 8, 8]);
+        assert_eq!(without.forward(fused, &[]).dims(), [2, 8, 8, 8, 2]);
         assert_eq!(without.convs[0].weight.dims(), [4, 4, 3, 3, 3]);
         assert_eq!(without.ups[1].weight.dims(), [4, 2, 4, 4, 4]);
     }

@@ -1,4 +1,4 @@
-use crate::ops::conv::Conv3dFast;
+use crate::ops::conv::{Conv3dFast, channels_last};
 use burn::config::Config;
 use burn::module::Module;
 use burn::nn::PaddingConfig3d;
@@ -9,7 +9,9 @@ use crate::Error;
 use crate::ops::activation::leaky_relu;
 
 /// A stack of 3D convolutions (each + LeakyReLU) over an occupancy grid, keeping every level's
-/// activation for the decoder's skip connections.
+/// activation for the decoder's skip connections. The activations are channels-last (`[B, D,
+/// H, W, C]`), as the decoder and the head take them: the convolutions then need no layout
+/// conversion.
 #[derive(Config, Debug)]
 pub struct VoxelEncoderConfig {
     /// Input channels, then each level's output channels: `[1, 16, 32, 64, 128]` is four levels.
@@ -30,10 +32,11 @@ pub struct VoxelEncoder {
     negative_slope: f64,
 }
 
-/// Every level of a [`VoxelEncoder`]: the last (coarsest) activation and the ones before it.
+/// Every level of a [`VoxelEncoder`]: the last (coarsest) activation and the ones before it,
+/// channels-last.
 #[derive(Debug, Clone)]
 pub struct VoxelFeatures {
-    /// The last level's activation, `[B, C_L, ...]`.
+    /// The last level's activation, `[B, D_L, H_L, W_L, C_L]`.
     pub last: Tensor<5>,
     /// Levels `1..L-1`, finest first (the order [`UNetDecoder::forward`](super::UNetDecoder::forward) takes).
     pub skips: Vec<Tensor<5>>,
@@ -76,14 +79,15 @@ impl VoxelEncoderConfig {
 
 impl VoxelEncoder {
     /// # Shapes
-    /// - `voxels`: `[B, C_0, D, H, W]`
-    /// - level `l` (1-based): `[B, C_l, D / (s_1 ... s_l), ...]` (each size rounded up);
-    ///   [`VoxelFeatures::last`] is level `L`, [`VoxelFeatures::skips`] levels `1..L-1`
+    /// - `voxels`: `[B, C_0, D, H, W]` (channels-first, as the data layer gives them)
+    /// - level `l` (1-based), channels-last: `[B, D / (s_1 ... s_l), ..., C_l]` (each size
+    ///   rounded up); [`VoxelFeatures::last`] is level `L`, [`VoxelFeatures::skips`] levels
+    ///   `1..L-1`
     pub fn forward(&self, voxels: Tensor<5>) -> VoxelFeatures {
         let mut levels = Vec::with_capacity(self.convs.len());
-        let mut x = voxels;
+        let mut x = channels_last(voxels);
         for conv in &self.convs {
-            x = leaky_relu(conv.forward_fast(x), self.negative_slope);
+            x = leaky_relu(conv.forward_channels_last(x), self.negative_slope);
             levels.push(x.clone());
         }
         let last = levels.pop().expect("init guarantees at least one level");
@@ -106,9 +110,9 @@ mod tests {
         let enc = VoxelEncoderConfig::new(vec![1, 2, 3, 4], vec![1, 2, 2]).init(&device).unwrap();
         assert_eq!(enc.level_channels(), vec![2, 3, 4]);
         let out = enc.forward(Tensor::zeros([2, 1, 8, 8, 8], &device));
-        assert_eq!(out.last.dims(), [2, 4, 2, 2, 2]);
+        assert_eq!(out.last.dims(), [2, 2, 2, 2, 4]);
         let dims: Vec<_> = out.skips.iter().map(|s| s.dims()).collect();
-        assert_eq!(dims, vec![[2, 2, 8, 8, 8], [2, 3, 4, 4, 4]]);
+        assert_eq!(dims, vec![[2, 8, 8, 8, 2], [2, 4, 4, 4, 3]]);
     }
 
     #[test]

@@ -21,7 +21,6 @@ use burn::backend::flex::FlexTensor;
 use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Cube, Dispatch, Flex, TensorMetadata, backend_extension};
 use burn::tensor::{Tensor, TensorData};
-use rayon::prelude::*;
 
 use crate::ops::flex_slices::{contiguous_f32, values};
 
@@ -88,17 +87,8 @@ impl LeakyReluOps for Flex {
             (Some(xc), Some(gc)) if x.shape() == grad.shape() => (xc, gc),
             _ => return burn_ops::input_grad::<Self>(x, grad, negative_slope),
         };
-        let (xs, gs) = (values(&x), values(&grad));
-        let slope = negative_slope as f32;
-        let mut out = vec![0.0f32; xs.len()];
-        // Chunks large enough that the threads' start-up does not dominate small tensors.
-        out.par_chunks_mut(1 << 14).zip(xs.par_chunks(1 << 14)).zip(gs.par_chunks(1 << 14)).for_each(
-            |((out, xs), gs)| {
-                for ((o, &x), &g) in out.iter_mut().zip(xs).zip(gs) {
-                    *o = if x >= 0.0 { g } else { slope * g };
-                }
-            },
-        );
+        let out =
+            deformnet_kernels::activation::leaky_relu_input_grad(values(&x), values(&grad), negative_slope as f32);
         FlexTensor::from_data(TensorData::new(out, x.shape()))
     }
 }

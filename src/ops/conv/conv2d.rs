@@ -1,6 +1,6 @@
 use burn::tensor::Tensor;
 
-use super::conv3d;
+use super::{Layout, conv3d};
 use crate::{Error, Result};
 
 /// 2D convolution (cross-correlation, groups 1, dilation 1), as `torch.nn.functional.conv2d`
@@ -31,6 +31,7 @@ pub fn conv2d(
         bias,
         [1, stride[0], stride[1]],
         [0, padding[0], padding[1]],
+        Layout::ChannelsFirst,
     )
     .map_err(|e| match e {
         Error::Shape { message, .. } => Error::shape("conv2d", format!("{message} (as a volume of depth 1)")),

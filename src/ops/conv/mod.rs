@@ -22,6 +22,7 @@ mod transpose3d;
 
 pub use conv2d::conv2d;
 pub use conv3d::conv3d;
+pub use deformnet_kernels::conv3d::Layout;
 pub use transpose3d::conv_transpose3d;
 
 use burn::nn::conv::{Conv2d, Conv3d, ConvTranspose3d};
@@ -37,30 +38,65 @@ pub trait Conv3dFast {
     /// # Shapes
     /// - input: `[batch, channels_in, d, h, w]`
     /// - output: `[batch, channels_out, d_out, h_out, w_out]`
-    fn forward_fast(&self, input: Tensor<5>) -> Tensor<5>;
+    fn forward_fast(&self, input: Tensor<5>) -> Tensor<5> {
+        self.forward_in(input, Layout::ChannelsFirst)
+    }
+
+    /// [`Conv3dFast::forward_fast`] on channels-last volumes: a network that keeps its
+    /// activations channels-last skips the kernels' layout conversions (a transposing pass on
+    /// each side of every convolution).
+    ///
+    /// # Shapes
+    /// - input: `[batch, d, h, w, channels_in]`
+    /// - output: `[batch, d_out, h_out, w_out, channels_out]`
+    fn forward_channels_last(&self, input: Tensor<5>) -> Tensor<5> {
+        self.forward_in(input, Layout::ChannelsLast)
+    }
+
+    /// The module's forward with input and output in `layout`.
+    fn forward_in(&self, input: Tensor<5>, layout: Layout) -> Tensor<5>;
+}
+
+/// A channels-first volume `[batch, channels, d, h, w]` as channels-last `[batch, d, h, w,
+/// channels]` (a reshape for one channel, else a permutation that the first convolution
+/// copies once).
+pub fn channels_last(x: Tensor<5>) -> Tensor<5> {
+    match x.dims() {
+        [b, 1, d, h, w] => x.reshape([b, d, h, w, 1]),
+        _ => x.permute([0, 2, 3, 4, 1]),
+    }
+}
+
+/// burn's own forward of a module, on an input in `layout` (permuted around it).
+fn burn_forward(input: Tensor<5>, layout: Layout, forward: impl FnOnce(Tensor<5>) -> Tensor<5>) -> Tensor<5> {
+    match layout {
+        Layout::ChannelsFirst => forward(input),
+        Layout::ChannelsLast => forward(input.permute([0, 4, 1, 2, 3])).permute([0, 2, 3, 4, 1]),
+    }
 }
 
 impl Conv3dFast for Conv3d {
-    fn forward_fast(&self, input: Tensor<5>) -> Tensor<5> {
+    fn forward_in(&self, input: Tensor<5>, layout: Layout) -> Tensor<5> {
         let padding = match self.padding {
             PaddingConfig3d::Valid => [0; 3],
             PaddingConfig3d::Explicit(d, h, w) => [d, h, w],
             // burn's own forward computes (and checks) "same" padding.
-            PaddingConfig3d::Same => return self.forward(input),
+            PaddingConfig3d::Same => return burn_forward(input, layout, |x| self.forward(x)),
         };
         if self.groups != 1 || self.dilation != [1; 3] {
-            return self.forward(input);
+            return burn_forward(input, layout, |x| self.forward(x));
         }
         let bias = self.bias.as_ref().map(|b| b.val());
         // A shape burn's op would reject: let burn's forward say so.
-        conv3d(input.clone(), self.weight.val(), bias, self.stride, padding).unwrap_or_else(|_| self.forward(input))
+        conv3d(input.clone(), self.weight.val(), bias, self.stride, padding, layout)
+            .unwrap_or_else(|_| burn_forward(input, layout, |x| self.forward(x)))
     }
 }
 
 impl Conv3dFast for ConvTranspose3d {
-    fn forward_fast(&self, input: Tensor<5>) -> Tensor<5> {
+    fn forward_in(&self, input: Tensor<5>, layout: Layout) -> Tensor<5> {
         if self.groups != 1 || self.dilation != [1; 3] {
-            return self.forward(input);
+            return burn_forward(input, layout, |x| self.forward(x));
         }
         let geometry = transpose3d::TransposeGeometry {
             stride: self.stride,
@@ -68,7 +104,8 @@ impl Conv3dFast for ConvTranspose3d {
             padding_out: self.padding_out,
         };
         let bias = self.bias.as_ref().map(|b| b.val());
-        conv_transpose3d(input.clone(), self.weight.val(), bias, geometry).unwrap_or_else(|_| self.forward(input))
+        conv_transpose3d(input.clone(), self.weight.val(), bias, geometry, layout)
+            .unwrap_or_else(|_| burn_forward(input, layout, |x| self.forward(x)))
     }
 }
 
@@ -110,20 +147,41 @@ impl Conv2dFast for Conv2d {
     }
 }
 
-/// x's channels against the weight's (`layout` names the weight's dimensions in the message).
+/// Dims in `layout` of a volume of channels-first dims `[b, c, d, h, w]`.
+fn dims_in(layout: Layout, [b, c, d, h, w]: [usize; 5]) -> [usize; 5] {
+    match layout {
+        Layout::ChannelsFirst => [b, c, d, h, w],
+        Layout::ChannelsLast => [b, d, h, w, c],
+    }
+}
+
+/// Channels-first dims `[b, c, d, h, w]` of a volume of dims `dims` in `layout`.
+fn channels_first_dims(layout: Layout, dims: [usize; 5]) -> [usize; 5] {
+    match layout {
+        Layout::ChannelsFirst => dims,
+        Layout::ChannelsLast => [dims[0], dims[4], dims[1], dims[2], dims[3]],
+    }
+}
+
+/// x's channels (in `layout`) against the weight's (`weight_dims` names the weight's dimensions
+/// in the message).
 fn check_channels(
     op: &'static str,
-    layout: &str,
+    layout: Layout,
+    weight_dims: &str,
     x: [usize; 5],
     weight: [usize; 5],
     weight_channels: usize,
 ) -> crate::Result<()> {
-    if weight_channels == x[1] {
+    let channels = channels_first_dims(layout, x)[1];
+    if weight_channels == channels {
         return Ok(());
     }
     Err(crate::Error::shape(
         op,
-        format!("weight {layout} = {weight:?} expects {weight_channels} input channels, x {x:?} has {}", x[1]),
+        format!(
+            "weight {weight_dims} = {weight:?} expects {weight_channels} input channels, x {x:?} ({layout:?}) has {channels}"
+        ),
     ))
 }
 
@@ -136,12 +194,12 @@ fn check_bias(op: &'static str, bias: Option<&Tensor<1>>, out_channels: usize) -
     }
 }
 
-/// `out + bias` over `[batch, channels, d, h, w]`.
-fn add_bias(out: Tensor<5>, bias: Option<Tensor<1>>) -> Tensor<5> {
+/// `out + bias` over a volume in `layout`.
+fn add_bias(out: Tensor<5>, bias: Option<Tensor<1>>, layout: Layout) -> Tensor<5> {
     match bias {
         Some(bias) => {
             let channels = bias.dims()[0];
-            out + bias.reshape([1, channels, 1, 1, 1])
+            out + bias.reshape(dims_in(layout, [1, channels, 1, 1, 1]))
         }
         None => out,
     }

@@ -9,6 +9,7 @@ use rand::{Rng, SeedableRng};
 
 use super::*;
 
+#[derive(Clone)]
 struct Grads {
     out: Vec<f32>,
     x: Vec<f32>,
@@ -58,6 +59,17 @@ fn compare(ours: Grads, burns: Grads, case: &str) {
     assert_close(&format!("{case} d/dbias"), &ours.b, &burns.b);
 }
 
+const LAYOUTS: [Layout; 2] = [Layout::ChannelsFirst, Layout::ChannelsLast];
+
+/// `op` on the channels-first `x` permuted to `layout`, its output permuted back (gradients
+/// flow through both permutations).
+fn in_layout(layout: Layout, x: Tensor<5>, op: impl FnOnce(Tensor<5>) -> Tensor<5>) -> Tensor<5> {
+    match layout {
+        Layout::ChannelsFirst => op(x),
+        Layout::ChannelsLast => op(x.permute([0, 2, 3, 4, 1])).permute([0, 4, 1, 2, 3]),
+    }
+}
+
 fn random<const D: usize>(dims: [usize; D], device: &Device) -> Tensor<D> {
     Tensor::random(dims, Distribution::Uniform(-1.0, 1.0), device)
 }
@@ -78,10 +90,14 @@ fn conv3d_matches_burn_forward_and_gradients() {
         let x = random(dims, &device);
         let w = random([out_channels, dims[1], kernel[0], kernel[1], kernel[2]], &device);
         let b = random([out_channels], &device);
-        let ours = run(&x, &w, &b, 9, |x, w, b| conv3d(x, w, Some(b), stride, padding).expect("valid shapes"));
-        let burns =
-            run(&x, &w, &b, 9, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 3], 1)));
-        compare(ours, burns, &format!("conv3d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
+        for layout in LAYOUTS {
+            let ours = run(&x, &w, &b, 9, |x, w, b| {
+                in_layout(layout, x, |x| conv3d(x, w, Some(b), stride, padding, layout).expect("valid shapes"))
+            });
+            let burns =
+                run(&x, &w, &b, 9, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 3], 1)));
+            compare(ours, burns, &format!("conv3d {dims:?} k{kernel:?} s{stride:?} p{padding:?} {layout:?}"));
+        }
     }
 }
 
@@ -123,10 +139,14 @@ fn conv_transpose3d_matches_burn_forward_and_gradients() {
         let w = random([dims[1], out_channels, kernel[0], kernel[1], kernel[2]], &device);
         let b = random([out_channels], &device);
         let geometry = TransposeGeometry { stride, padding, padding_out };
-        let ours = run(&x, &w, &b, 5, |x, w, b| conv_transpose3d(x, w, Some(b), geometry).expect("valid shapes"));
         let options = ConvTransposeOptions::new(stride, padding, padding_out, [1; 3], 1);
-        let burns = run(&x, &w, &b, 5, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
-        compare(ours, burns, &format!("conv_transpose3d {dims:?} {geometry:?}"));
+        for layout in LAYOUTS {
+            let ours = run(&x, &w, &b, 5, |x, w, b| {
+                in_layout(layout, x, |x| conv_transpose3d(x, w, Some(b), geometry, layout).expect("valid shapes"))
+            });
+            let burns = run(&x, &w, &b, 5, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
+            compare(ours, burns, &format!("conv_transpose3d {dims:?} {geometry:?} {layout:?}"));
+        }
     }
 }
 
@@ -141,16 +161,22 @@ fn other_backends_match_burn_forward_and_gradients() {
         device.seed(6);
         let x = random([2, 3, 6, 6, 6], &device);
         let (w, b) = (random([4, 3, 3, 3, 3], &device), random([4], &device));
-        let ours = run(&x, &w, &b, 2, |x, w, b| conv3d(x, w, Some(b), [2; 3], [1; 3]).expect("valid shapes"));
         let burns =
             run(&x, &w, &b, 2, |x, w, b| burn_conv3d(x, w, Some(b), ConvOptions::new([2; 3], [1; 3], [1; 3], 1)));
-        compare(ours, burns, &format!("conv3d on {device:?}"));
-        let (w, b) = (random([3, 2, 4, 4, 4], &device), random([2], &device));
+        let (wt, bt) = (random([3, 2, 4, 4, 4], &device), random([2], &device));
         let geometry = TransposeGeometry { stride: [2; 3], padding: [1; 3], padding_out: [0; 3] };
-        let ours = run(&x, &w, &b, 3, |x, w, b| conv_transpose3d(x, w, Some(b), geometry).expect("valid shapes"));
         let options = ConvTransposeOptions::new([2; 3], [1; 3], [0; 3], [1; 3], 1);
-        let burns = run(&x, &w, &b, 3, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
-        compare(ours, burns, &format!("conv_transpose3d on {device:?}"));
+        let burns_t = run(&x, &wt, &bt, 3, |x, w, b| burn_conv_transpose3d(x, w, Some(b), options.clone()));
+        for layout in LAYOUTS {
+            let ours = run(&x, &w, &b, 2, |x, w, b| {
+                in_layout(layout, x, |x| conv3d(x, w, Some(b), [2; 3], [1; 3], layout).expect("valid shapes"))
+            });
+            compare(ours, burns.clone(), &format!("conv3d on {device:?} {layout:?}"));
+            let ours = run(&x, &wt, &bt, 3, |x, w, b| {
+                in_layout(layout, x, |x| conv_transpose3d(x, w, Some(b), geometry, layout).expect("valid shapes"))
+            });
+            compare(ours, burns_t.clone(), &format!("conv_transpose3d on {device:?} {layout:?}"));
+        }
     }
 }
 
@@ -169,7 +195,13 @@ fn modules_run_through_the_fast_path_with_their_own_options() {
     let same = Conv3dConfig::new([3, 2], [3; 3]).with_padding(PaddingConfig3d::Same).init(&device);
     assert_close("Conv3d, same padding", &values(same.forward_fast(x.clone())), &values(same.forward(x.clone())));
     let up = ConvTranspose3dConfig::new([3, 2], [4; 3]).with_stride([2; 3]).with_padding([1; 3]).init(&device);
-    assert_close("ConvTranspose3d module", &values(up.forward_fast(x.clone())), &values(up.forward(x)));
+    assert_close("ConvTranspose3d module", &values(up.forward_fast(x.clone())), &values(up.forward(x.clone())));
+    // Channels-last, through the kernels and through burn's fallback ("same" padding).
+    let last = |m: &dyn Conv3dFast| values(m.forward_channels_last(x.clone().permute([0, 2, 3, 4, 1])));
+    let first_to_last = |t: Tensor<5>| values(t.permute([0, 2, 3, 4, 1]));
+    assert_close("Conv3d, channels last", &last(&conv), &first_to_last(conv.forward(x.clone())));
+    assert_close("Conv3d, same, channels last", &last(&same), &first_to_last(same.forward(x.clone())));
+    assert_close("ConvTranspose3d, channels last", &last(&up), &first_to_last(up.forward(x)));
 
     use burn::nn::PaddingConfig2d;
     use burn::nn::conv::Conv2dConfig;
@@ -190,19 +222,21 @@ fn modules_run_through_the_fast_path_with_their_own_options() {
 fn mismatched_shapes_are_errors_naming_what_was_expected() {
     let device = Device::flex();
     let x = Tensor::<5>::zeros([1, 3, 4, 4, 4], &device);
-    let message =
-        conv3d(x.clone(), Tensor::zeros([2, 4, 3, 3, 3], &device), None, [1; 3], [1; 3]).unwrap_err().to_string();
+    let first = Layout::ChannelsFirst;
+    let zeros = |dims: [usize; 5]| Tensor::<5>::zeros(dims, &device);
+    let message = conv3d(x.clone(), zeros([2, 4, 3, 3, 3]), None, [1; 3], [1; 3], first).unwrap_err().to_string();
     assert!(message.contains("4 input channels") && message.contains("has 3"), "{message}");
+    // Channels-last, the last dimension is the channels: 4 of them here.
     let message =
-        conv3d(x.clone(), Tensor::zeros([2, 3, 7, 7, 7], &device), None, [1; 3], [1; 3]).unwrap_err().to_string();
+        conv3d(x.clone(), zeros([2, 3, 3, 3, 3]), None, [1; 3], [1; 3], Layout::ChannelsLast).unwrap_err().to_string();
+    assert!(message.contains("3 input channels") && message.contains("ChannelsLast) has 4"), "{message}");
+    let message = conv3d(x.clone(), zeros([2, 3, 7, 7, 7]), None, [1; 3], [1; 3], first).unwrap_err().to_string();
     assert!(message.contains("do not fit"), "{message}");
-    let message =
-        conv3d(x.clone(), Tensor::zeros([2, 3, 3, 3, 3], &device), Some(Tensor::zeros([3], &device)), [1; 3], [0; 3])
-            .unwrap_err()
-            .to_string();
+    let bias = Some(Tensor::zeros([3], &device));
+    let message = conv3d(x.clone(), zeros([2, 3, 3, 3, 3]), bias, [1; 3], [0; 3], first).unwrap_err().to_string();
     assert!(message.contains("bias [3], expected [2]"), "{message}");
     let geometry = TransposeGeometry { stride: [2; 3], padding: [0; 3], padding_out: [2; 3] };
-    let message = conv_transpose3d(x, Tensor::zeros([3, 2, 2, 2, 2], &device), None, geometry).unwrap_err().to_string();
+    let message = conv_transpose3d(x, zeros([3, 2, 2, 2, 2]), None, geometry, first).unwrap_err().to_string();
     assert!(message.contains("does not fit"), "{message}");
     let image = Tensor::<4>::zeros([1, 3, 4, 4], &device);
     let message = conv2d(image, Tensor::zeros([2, 5, 3, 3], &device), None, [1; 2], [1; 2]).unwrap_err().to_string();

@@ -1,8 +1,8 @@
 use burn::backend::Dispatch;
 use burn::tensor::Tensor;
 
-use super::direct::DirectConv3dOps;
-use super::{add_bias, check_bias, check_channels};
+use super::direct::{Conv, DirectConv3dOps};
+use super::{Layout, add_bias, channels_first_dims, check_bias, check_channels, dims_in};
 use crate::{Error, Result};
 
 /// Stride, padding and extra output size of a transposed 3D convolution, per axis (z, y, x).
@@ -23,10 +23,12 @@ pub struct TransposeGeometry {
 /// the same kernels as [`conv3d`](super::conv3d) (see the module docs).
 ///
 /// # Shapes
-/// - x: `[batch, channels_in, d, h, w]`
-/// - weight: `[channels_in, channels_out, kd, kh, kw]`
+/// - x: `[batch, channels_in, d, h, w]` ([`Layout::ChannelsFirst`]) or `[batch, d, h, w,
+///   channels_in]` ([`Layout::ChannelsLast`])
+/// - weight: `[channels_in, channels_out, kd, kh, kw]` (burn's and PyTorch's, either layout)
 /// - bias: `[channels_out]`
-/// - output: `[batch, channels_out, (d - 1) * s - 2 p + kd + padding_out, ...]`
+/// - output: `[batch, channels_out, (d - 1) * s - 2 p + kd + padding_out, ...]`, or
+///   channels-last the same sizes with the channels last
 ///
 /// # Errors
 /// [`Error::Shape`] when the channels differ, a stride is zero, `padding_out` is not below the
@@ -36,10 +38,11 @@ pub fn conv_transpose3d(
     weight: Tensor<5>,
     bias: Option<Tensor<1>>,
     geometry: TransposeGeometry,
+    layout: Layout,
 ) -> Result<Tensor<5>> {
-    let [batch, _, d, h, w] = x.dims();
+    let [batch, _, d, h, w] = channels_first_dims(layout, x.dims());
     let [weight_channels, out_channels, kd, kh, kw] = weight.dims();
-    check_channels("conv_transpose3d", "[C, O, kd, kh, kw]", x.dims(), weight.dims(), weight_channels)?;
+    check_channels("conv_transpose3d", layout, "[C, O, kd, kh, kw]", x.dims(), weight.dims(), weight_channels)?;
     check_bias("conv_transpose3d", bias.as_ref(), out_channels)?;
     let TransposeGeometry { stride, padding, padding_out } = geometry;
     let mut out_size = [0; 3];
@@ -55,14 +58,13 @@ pub fn conv_transpose3d(
     }
     // The convolution A with weight [C, O, k] read as [out = C, in = O, k] maps the output
     // (out_size, O channels) to x's size: this is Aᵀ x.
-    let output = [batch, out_channels, out_size[0], out_size[1], out_size[2]];
+    let output = dims_in(layout, [batch, out_channels, out_size[0], out_size[1], out_size[2]]);
     let out = <Dispatch as DirectConv3dOps>::direct_conv3d_input_grad(
         weight.into_dispatch(),
         x.into_dispatch(),
         output,
-        stride,
-        padding,
+        Conv { stride, padding, layout },
     );
     let out = Tensor::<5>::from_dispatch(out);
-    Ok(add_bias(out, bias))
+    Ok(add_bias(out, bias, layout))
 }

@@ -1,0 +1,173 @@
+//! The forward's blocks on 16-lane AVX-512 registers. On a core with full-width 512-bit FMA
+//! units (AMD Zen 5, Intel server cores) one `vfmadd` here does the work of two 8-lane ones, and
+//! the 32 registers hold twice the accumulators. Same sums, same order per output value, as the
+//! 8-lane blocks, so results do not depend on the path taken.
+
+use std::arch::x86_64::*;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use super::{FORWARD_BLOCKS, FORWARD_TILE, LANES, forward_run};
+
+/// Off in tests that check the 8-lane path on a CPU that has AVX-512.
+static ALLOWED: AtomicBool = AtomicBool::new(true);
+
+/// Whether the kernels take the AVX-512 path (the CPU has it and tests have not turned it off).
+pub(super) fn available() -> bool {
+    ALLOWED.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx512f")
+}
+
+/// Turns the AVX-512 path off (or back on) for the whole process.
+#[cfg(test)]
+pub(super) fn allow(on: bool) {
+    ALLOWED.store(on, Ordering::Relaxed);
+}
+
+/// 16 lanes of output channels.
+const WIDE: usize = 16;
+/// Output voxels per block with two registers of channels (24 accumulators) and with one
+/// (16), then smaller blocks for the rest of a tile.
+const PAIR_BLOCKS: [usize; 4] = [12, 4, 2, 1];
+const SINGLE_BLOCKS: [usize; 4] = [16, 4, 2, 1];
+
+#[inline(always)]
+fn wide(s: &[f32], at: usize) -> &[f32; WIDE] {
+    s[at..at + WIDE].try_into().expect("WIDE values")
+}
+
+/// `N` output voxels times `CH` registers of 16 output channels from `chunk`, summed over taps
+/// and input channels.
+#[inline(always)]
+unsafe fn block<const N: usize, const CH: usize>(
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    c: usize,
+    o_pad: usize,
+    chunk: usize,
+) -> [[__m512; CH]; N] {
+    // SAFETY (the intrinsics): the caller runs with AVX-512F; `wide` returns 16 in-bounds values.
+    unsafe {
+        let mut acc = [[_mm512_setzero_ps(); CH]; N];
+        for (k, &offset) in offsets.iter().enumerate() {
+            let xs: [&[f32]; N] = std::array::from_fn(|v| &x[(rows[v] + offset) * c..][..c]);
+            let wk = &wt[k * c * o_pad..][..c * o_pad];
+            for ic in 0..c {
+                let w: [__m512; CH] =
+                    std::array::from_fn(|h| _mm512_loadu_ps(wide(wk, ic * o_pad + chunk + h * WIDE).as_ptr()));
+                for v in 0..N {
+                    let xv = _mm512_set1_ps(xs[v][ic]);
+                    for h in 0..CH {
+                        acc[v][h] = _mm512_fmadd_ps(xv, w[h], acc[v][h]);
+                    }
+                }
+            }
+        }
+        acc
+    }
+}
+
+/// [`block`] for the `N` voxels from `v0` of a tile, stored into its `[voxels, o]` output.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn run<const N: usize, const CH: usize>(
+    out: &mut [f32],
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    (c, o): (usize, usize),
+    chunk: usize,
+    v0: usize,
+) {
+    let o_pad = o.div_ceil(LANES) * LANES;
+    // SAFETY: the caller runs with AVX-512F.
+    let acc = unsafe { block::<N, CH>(x, wt, &rows[v0..v0 + N], offsets, c, o_pad, chunk) };
+    for (v, acc) in acc.iter().enumerate() {
+        for (h, acc) in acc.iter().enumerate() {
+            let at = chunk + h * WIDE;
+            let mut sums = [0.0f32; WIDE];
+            // SAFETY: `sums` holds 16 values.
+            unsafe { _mm512_storeu_ps(sums.as_mut_ptr(), *acc) };
+            let n = WIDE.min(o - at);
+            out[(v0 + v) * o + at..][..n].copy_from_slice(&sums[..n]);
+        }
+    }
+}
+
+/// The blocks of `N` voxels (largest of `sizes` that fits) over one tile, `CH` registers of
+/// channels from `chunk`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+unsafe fn tile<const CH: usize, const BIG: usize>(
+    out: &mut [f32],
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    co: (usize, usize),
+    chunk: usize,
+    sizes: [usize; 4],
+) {
+    let mut v0 = 0;
+    while v0 < rows.len() {
+        let n = sizes.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
+        // SAFETY: the caller runs with AVX-512F.
+        unsafe {
+            match n {
+                4 => run::<4, CH>(out, x, wt, rows, offsets, co, chunk, v0),
+                2 => run::<2, CH>(out, x, wt, rows, offsets, co, chunk, v0),
+                1 => run::<1, CH>(out, x, wt, rows, offsets, co, chunk, v0),
+                _ => run::<BIG, CH>(out, x, wt, rows, offsets, co, chunk, v0),
+            }
+        }
+        v0 += n;
+    }
+}
+
+/// [`super::forward_task`] on 16-lane registers: channels 32 at a time, then 16, and a last
+/// 8 on the 8-lane blocks.
+///
+/// # Safety
+/// The CPU must have AVX-512F ([`available`]).
+#[target_feature(enable = "avx512f,avx2,fma")]
+pub(super) unsafe fn forward_task(
+    out: &mut [f32],
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    c: usize,
+    o: usize,
+) {
+    let o_pad = o.div_ceil(LANES) * LANES;
+    for (t, rows) in rows.chunks(FORWARD_TILE).enumerate() {
+        let out = &mut out[t * FORWARD_TILE * o..][..rows.len() * o];
+        let mut chunk = 0;
+        while chunk < o_pad {
+            // SAFETY: this function runs with AVX-512F.
+            unsafe {
+                if chunk + 2 * WIDE <= o_pad {
+                    tile::<2, 12>(out, x, wt, rows, offsets, (c, o), chunk, PAIR_BLOCKS);
+                    chunk += 2 * WIDE;
+                } else if chunk + WIDE <= o_pad {
+                    tile::<1, 16>(out, x, wt, rows, offsets, (c, o), chunk, SINGLE_BLOCKS);
+                    chunk += WIDE;
+                } else {
+                    let mut v0 = 0;
+                    while v0 < rows.len() {
+                        let n = FORWARD_BLOCKS.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
+                        match n {
+                            6 => forward_run::<6>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
+                            4 => forward_run::<4>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
+                            2 => forward_run::<2>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
+                            _ => forward_run::<1>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
+                        }
+                        v0 += n;
+                    }
+                    chunk += LANES;
+                }
+            }
+        }
+    }
+}
