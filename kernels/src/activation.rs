@@ -13,16 +13,23 @@ const CHUNK: usize = 1 << 14;
 pub fn leaky_relu_input_grad(x: &[f32], grad: &[f32], slope: f32) -> Vec<f32> {
     assert_eq!(x.len(), grad.len(), "leaky_relu_input_grad: x and grad lengths");
     let mut out = vec![0.0f32; x.len()];
-    out.par_chunks_mut(CHUNK).zip(x.par_chunks(CHUNK)).zip(grad.par_chunks(CHUNK)).for_each(|((out, x), grad)| {
-        // Equal lengths up front, so that the loop has no bounds checks and becomes a
-        // compare, a blend and a multiply per 8 lanes.
-        let n = out.len();
-        let (x, grad) = (&x[..n], &grad[..n]);
-        for i in 0..n {
-            out[i] = grad[i] * if x[i] >= 0.0 { 1.0 } else { slope };
-        }
-    });
+    out.par_chunks_mut(CHUNK)
+        .zip(x.par_chunks(CHUNK))
+        .zip(grad.par_chunks(CHUNK))
+        .for_each(|((out, x), grad)| scale_run(out, x, grad, slope));
     out
+}
+
+/// One task's share. A function of its own, with the slope by value: inside the closure LLVM
+/// reloaded the slope through its captured reference after every store and left the loop scalar
+/// (6% of a training step).
+#[inline(never)]
+fn scale_run(out: &mut [f32], x: &[f32], grad: &[f32], slope: f32) {
+    let n = out.len();
+    let (x, grad) = (&x[..n], &grad[..n]);
+    for i in 0..n {
+        out[i] = grad[i] * if x[i] >= 0.0 { 1.0 } else { slope };
+    }
 }
 
 #[cfg(test)]

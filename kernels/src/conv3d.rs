@@ -244,9 +244,9 @@ pub(crate) const LANES: usize = 8;
 /// chunks of output channels: 12 accumulators of the 16 AVX2 registers).
 const VOXELS: usize = 6;
 /// Input channels accumulated together in the weight gradient, sharing each gradient vector.
-const CHANNELS: usize = 4;
+pub(crate) const CHANNELS: usize = 4;
 /// Output voxels per tile of the weight gradient.
-const TILE: usize = 64;
+pub(crate) const TILE: usize = 64;
 
 type Lanes = [f32; LANES];
 
@@ -436,6 +436,9 @@ fn forward_laid_out(g: &Geometry, layout: Layout, x: &[f32], wt: &[f32]) -> Vec<
     from_rows(out, layout, g.batch, o, out_size, o)
 }
 
+/// [`covering`] of each axis (z, y, x).
+pub(crate) type Axes = [(Vec<usize>, Vec<(usize, usize)>); 3];
+
 /// Per coordinate of one axis of x: the (tap, output coordinate) pairs whose window covers it,
 /// `o * stride + k - padding = i`, flattened with their start offsets (`starts[i]..starts[i + 1]`).
 fn covering(
@@ -464,7 +467,7 @@ fn covering(
 /// each weight vector `N`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn input_grad_block<const N: usize, const CH: usize>(
+pub(crate) fn input_grad_block<const N: usize, const CH: usize>(
     grad: &[f32],
     wt: &[f32],
     zpairs: &[(usize, usize)],
@@ -507,7 +510,7 @@ const X_BLOCKS: [usize; 3] = [6, 2, 1];
 /// channels (two at a time), stored into the slab `gx`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn input_grad_run<const N: usize>(
+pub(crate) fn input_grad_run<const N: usize>(
     gx: &mut [f32],
     grad: &[f32],
     wt: &[f32],
@@ -537,14 +540,68 @@ fn input_grad_run<const N: usize>(
     }
 }
 
+/// How [`input_grad_slab_with`] computes a block of `N` voxels over every chunk of channels:
+/// [`input_grad_run`] on 8-lane arrays, or on AVX-512 registers.
+pub(crate) trait GatherRun {
+    /// # Safety
+    /// The CPU must have the features the implementation uses.
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn run<const N: usize>(
+        gx: &mut [f32],
+        grad: &[f32],
+        wt: &[f32],
+        pairs: [&[(usize, usize)]; 3],
+        g: &Geometry,
+        c_pad: usize,
+        at: (usize, usize),
+    );
+}
+
+/// The 8-lane blocks.
+struct Narrow;
+
+impl GatherRun for Narrow {
+    #[inline(always)]
+    unsafe fn run<const N: usize>(
+        gx: &mut [f32],
+        grad: &[f32],
+        wt: &[f32],
+        pairs: [&[(usize, usize)]; 3],
+        g: &Geometry,
+        c_pad: usize,
+        at: (usize, usize),
+    ) {
+        input_grad_run::<N>(gx, grad, wt, pairs, g, c_pad, at)
+    }
+}
+
 multiversion!(input_grad_slab(
     gx: &mut [f32],
     z: usize,
     grad: &[f32],
     wt: &[f32],
-    axes: &[(Vec<usize>, Vec<(usize, usize)>); 3],
+    axes: &Axes,
     g: &Geometry,
     c_pad: usize
+) {
+    // SAFETY: the 8-lane blocks need no CPU feature.
+    unsafe { input_grad_slab_with::<Narrow>(gx, z, grad, wt, axes, g, c_pad) }
+});
+
+/// One `[h, w, c_pad]` slab of x's gradient, blocks computed by `R`.
+///
+/// # Safety
+/// The CPU must have the features `R` uses.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+pub(crate) unsafe fn input_grad_slab_with<R: GatherRun>(
+    gx: &mut [f32],
+    z: usize,
+    grad: &[f32],
+    wt: &[f32],
+    axes: &Axes,
+    g: &Geometry,
+    c_pad: usize,
 ) {
     // gx: the [h, w, c_pad] slab of x's gradient at depth z of one item; grad: the item's
     // [do, ho, wo, o]. Every x voxel gathers from the output voxels whose taps read it, so the
@@ -578,16 +635,17 @@ multiversion!(input_grad_slab(
             let n = X_BLOCKS.into_iter().find(|&n| regular(x0, n, &done)).unwrap_or(1);
             let at = [zp, yp, pairs(2, x0)];
             match n {
-                6 => input_grad_run::<6>(gx, grad, wt, at, g, c_pad, (x0, y)),
-                2 => input_grad_run::<2>(gx, grad, wt, at, g, c_pad, (x0, y)),
-                _ => input_grad_run::<1>(gx, grad, wt, at, g, c_pad, (x0, y)),
+                // SAFETY: the caller's CPU has what `R` uses.
+                6 => unsafe { R::run::<6>(gx, grad, wt, at, g, c_pad, (x0, y)) },
+                2 => unsafe { R::run::<2>(gx, grad, wt, at, g, c_pad, (x0, y)) },
+                _ => unsafe { R::run::<1>(gx, grad, wt, at, g, c_pad, (x0, y)) },
             }
             for v in 0..n {
                 done[x0 + v * s] = true;
             }
         }
     }
-});
+}
 
 /// The gradient of [`forward`]'s output with respect to x, given the output's gradient `grad`
 /// (`[batch, out, do, ho, wo]`); returns `[batch, in, d, h, w]`, both in `layout`. This is also
@@ -628,7 +686,13 @@ pub fn input_grad(g: &Geometry, layout: Layout, weight: &[f32], grad: &[f32]) ->
     // uses every thread too.
     gx.par_chunks_mut(h * w * c_pad).enumerate().for_each(|(task, gx)| {
         let (b, z) = (task / d, task % d);
-        input_grad_slab(gx, z, &grad_cl[b * item_grad..][..item_grad], &wt, &axes, g, c_pad);
+        let grad = &grad_cl[b * item_grad..][..item_grad];
+        #[cfg(target_arch = "x86_64")]
+        if avx512::available() {
+            // SAFETY: the CPU has AVX-512F.
+            return unsafe { avx512::input_grad_slab(gx, z, grad, &wt, &axes, g, c_pad) };
+        }
+        input_grad_slab(gx, z, grad, &wt, &axes, g, c_pad);
     });
     from_rows(gx, layout, g.batch, c, g.input, c_pad)
 }
@@ -638,7 +702,7 @@ pub fn input_grad(g: &Geometry, layout: Layout, weight: &[f32], grad: &[f32]) ->
 /// out (padded)]`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn weight_block<const N: usize, const CH: usize>(
+pub(crate) fn weight_block<const N: usize, const CH: usize>(
     out: &mut [f32],
     x: &[f32],
     grad: &[f32],
@@ -745,6 +809,12 @@ pub fn weight_grad(g: &Geometry, layout: Layout, x: &[f32], grad: &[f32]) -> Vec
         .fold(
             || vec![0.0f32; len],
             |mut acc, (x, grad)| {
+                #[cfg(target_arch = "x86_64")]
+                if avx512::available() {
+                    // SAFETY: the CPU has AVX-512F.
+                    unsafe { avx512::weight_grad_item(&mut acc, x, grad, &rows, &offsets, c, o_pad) };
+                    return acc;
+                }
                 weight_grad_item(&mut acc, x, grad, &rows, &offsets, c, o_pad);
                 acc
             },
