@@ -66,7 +66,9 @@ fn time_2d(filter: &str, device: &Device) {
         let w = Tensor::<4>::random([co, ci, k, k], Distribution::Uniform(-0.1, 0.1), device).require_grad();
         let b = Tensor::<1>::zeros([co], device).require_grad();
         let burn_op = |x: Tensor<4>| conv2d(x, w.clone(), Some(b.clone()), ConvOptions::new([s; 2], [p; 2], [1; 2], 1));
-        let ours = |x: Tensor<4>| conv::conv2d(x, w.clone(), Some(b.clone()), [s; 2], [p; 2]).expect("shapes");
+        let ours = |x: Tensor<4>| {
+            conv::conv2d(x, w.clone(), Some(b.clone()), [s; 2], [p; 2], Layout::ChannelsFirst).expect("shapes")
+        };
         for (who, fwd) in [("burn", &burn_op as &dyn Fn(Tensor<4>) -> Tensor<4>), ("ours", &ours)] {
             if !who.contains(&only) {
                 continue;

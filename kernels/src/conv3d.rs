@@ -115,8 +115,10 @@ enum Taps {
     Flipped,
 }
 
-/// burn's `[out, in, kd, kh, kw]` weight in one of the kernels' layouts, one task per tap
-/// (this runs on every call, and at batch 1 it is a fifth of a network's inference).
+/// burn's `[out, in, kd, kh, kw]` weight in one of the kernels' layouts (this runs on every
+/// call: at batch 1 it was 15% of a network's inference). A few tasks, each a run of taps,
+/// reading the weight in its own order: one task per tap read every cache line of it once per
+/// tap for one value.
 fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_order: Taps) -> Vec<f32> {
     let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
     let (rows, cols) = match layout {
@@ -124,16 +126,20 @@ fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_orde
         WeightLayout::OutIn => (o, c),
     };
     let cols_pad = cols.div_ceil(LANES) * LANES;
-    let mut out = vec![0.0f32; taps * rows * cols_pad];
-    out.par_chunks_mut(rows * cols_pad).enumerate().for_each(|(k, out)| {
-        let from = if taps_order == Taps::Flipped { taps - 1 - k } else { k };
-        for r in 0..rows {
-            for (col, v) in out[r * cols_pad..][..cols].iter_mut().enumerate() {
-                let (oc, ic) = match layout {
-                    WeightLayout::InOut => (col, r),
-                    WeightLayout::OutIn => (r, col),
-                };
-                *v = weight[(oc * c + ic) * taps + from];
+    let tap_len = rows * cols_pad;
+    let mut out = vec![0.0f32; taps * tap_len];
+    let per_task = taps.div_ceil(2 * rayon::current_num_threads());
+    out.par_chunks_mut(per_task * tap_len).enumerate().for_each(|(t, out)| {
+        let first = t * per_task;
+        for (pair, src) in weight.chunks_exact(taps).enumerate() {
+            let (oc, ic) = (pair / c, pair % c);
+            let at = match layout {
+                WeightLayout::InOut => ic * cols_pad + oc,
+                WeightLayout::OutIn => oc * cols_pad + ic,
+            };
+            for (j, out) in out.chunks_exact_mut(tap_len).enumerate() {
+                let k = first + j;
+                out[at] = src[if taps_order == Taps::Flipped { taps - 1 - k } else { k }];
             }
         }
     });

@@ -67,8 +67,11 @@ impl ConvImageEncoder {
     /// - `image`: `[B, C_0, S, S]` (`S` the configured image size)
     /// - output: `[B, feature_size]`
     pub fn forward(&self, image: Tensor<4>) -> Tensor<2> {
-        let x = self.convs.iter().fold(image, |x, conv| leaky_relu(conv.forward_fast(x), self.negative_slope));
-        leaky_relu(self.fc.forward(x.flatten::<2>(1, 3)), self.negative_slope)
+        // Channels-last between the convolutions (no layout conversion around each); the fc
+        // takes the last map flattened in (C, H, W) order, as PyTorch's flatten of NCHW.
+        let x = image.permute([0, 2, 3, 1]);
+        let x = self.convs.iter().fold(x, |x, conv| leaky_relu(conv.forward_channels_last(x), self.negative_slope));
+        leaky_relu(self.fc.forward(x.permute([0, 3, 1, 2]).flatten::<2>(1, 3)), self.negative_slope)
     }
 }
 

@@ -8,10 +8,12 @@ use crate::{Error, Result};
 /// kernel of depth 1, so it runs on the same kernels and backward.
 ///
 /// # Shapes
-/// - x: `[batch, channels_in, h, w]`
-/// - weight: `[channels_out, channels_in, kh, kw]`
+/// - x: `[batch, channels_in, h, w]` ([`Layout::ChannelsFirst`]) or `[batch, h, w,
+///   channels_in]` ([`Layout::ChannelsLast`])
+/// - weight: `[channels_out, channels_in, kh, kw]` (either layout)
 /// - bias: `[channels_out]`
-/// - output: `[batch, channels_out, (h + 2 p - kh) / s + 1, (w + 2 p - kw) / s + 1]`
+/// - output: `[batch, channels_out, (h + 2 p - kh) / s + 1, (w + 2 p - kw) / s + 1]`, or
+///   channels-last the same sizes with the channels last
 ///
 /// # Errors
 /// [`Error::Shape`] when the channels differ, a stride is zero or the kernel does not fit the
@@ -22,21 +24,29 @@ pub fn conv2d(
     bias: Option<Tensor<1>>,
     stride: [usize; 2],
     padding: [usize; 2],
+    layout: Layout,
 ) -> Result<Tensor<4>> {
-    let [b, c, h, w] = x.dims();
+    // A depth axis of size 1 just before h: `[b, c, 1, h, w]` or `[b, 1, h, w, c]`.
+    let volume = |t: Tensor<4>, depth_at: usize| {
+        let mut dims = t.dims().to_vec();
+        dims.insert(depth_at, 1);
+        t.reshape(<[usize; 5]>::try_from(dims).expect("five dims"))
+    };
+    let depth_at = if layout == Layout::ChannelsFirst { 2 } else { 1 };
     let [o, i, kh, kw] = weight.dims();
     let out = conv3d(
-        x.reshape([b, c, 1, h, w]),
+        volume(x, depth_at),
         weight.reshape([o, i, 1, kh, kw]),
         bias,
         [1, stride[0], stride[1]],
         [0, padding[0], padding[1]],
-        Layout::ChannelsFirst,
+        layout,
     )
     .map_err(|e| match e {
         Error::Shape { message, .. } => Error::shape("conv2d", format!("{message} (as a volume of depth 1)")),
         e => e,
     })?;
-    let [_, _, _, ho, wo] = out.dims();
-    Ok(out.reshape([b, o, ho, wo]))
+    let mut dims = out.dims().to_vec();
+    dims.remove(depth_at);
+    Ok(out.reshape(<[usize; 4]>::try_from(dims).expect("four dims")))
 }

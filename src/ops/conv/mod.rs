@@ -11,9 +11,14 @@
 //! made of the other two primitives. A transposed convolution is the input gradient of a
 //! convolution, so it runs on the same three kernels.
 //!
+//! Volumes are channels-first (burn's `[batch, channels, d, h, w]`) or channels-last (`[batch,
+//! d, h, w, channels]`, [`Layout`]). The kernels work channels-last, so a channels-first volume
+//! is transposed on the way in and out of every convolution; the 3D networks keep their
+//! activations channels-last ([`Conv3dFast::forward_channels_last`]) and pay for none of it.
+//!
 //! Same numbers as `burn::tensor::module::conv3d` / `conv_transpose3d` up to float summation
-//! order (tests beside the code). The model calls [`Conv3dFast::forward_fast`] on burn's
-//! modules, so checkpoints are unchanged. Groups and dilation other than 1 go to burn's op.
+//! order (tests beside the code). The model calls [`Conv3dFast`] on burn's modules, so
+//! checkpoints are unchanged. Groups and dilation other than 1 go to burn's op.
 
 mod conv2d;
 mod conv3d;
@@ -128,22 +133,41 @@ pub trait Conv2dFast {
     /// # Shapes
     /// - input: `[batch, channels_in, h, w]`
     /// - output: `[batch, channels_out, h_out, w_out]`
-    fn forward_fast(&self, input: Tensor<4>) -> Tensor<4>;
+    fn forward_fast(&self, input: Tensor<4>) -> Tensor<4> {
+        self.forward_in(input, Layout::ChannelsFirst)
+    }
+
+    /// [`Conv2dFast::forward_fast`] on channels-last images (no layout conversion around the
+    /// kernels; burn's op, where it runs, is permuted around).
+    ///
+    /// # Shapes
+    /// - input: `[batch, h, w, channels_in]`
+    /// - output: `[batch, h_out, w_out, channels_out]`
+    fn forward_channels_last(&self, input: Tensor<4>) -> Tensor<4> {
+        self.forward_in(input, Layout::ChannelsLast)
+    }
+
+    /// The module's forward with input and output in `layout`.
+    fn forward_in(&self, input: Tensor<4>, layout: Layout) -> Tensor<4>;
 }
 
 impl Conv2dFast for Conv2d {
-    fn forward_fast(&self, input: Tensor<4>) -> Tensor<4> {
+    fn forward_in(&self, input: Tensor<4>, layout: Layout) -> Tensor<4> {
+        let burn = |x: Tensor<4>| match layout {
+            Layout::ChannelsFirst => self.forward(x),
+            Layout::ChannelsLast => self.forward(x.permute([0, 3, 1, 2])).permute([0, 2, 3, 1]),
+        };
         let padding = match self.padding {
             PaddingConfig2d::Valid => [0; 2],
             PaddingConfig2d::Explicit(top, left, bottom, right) if top == bottom && left == right => [top, left],
-            _ => return self.forward(input),
+            _ => return burn(input),
         };
         let [out_channels, in_channels, _, _] = self.weight.dims();
         if self.groups != 1 || self.dilation != [1; 2] || in_channels * out_channels > DIRECT_2D_MAX_CHANNEL_PRODUCT {
-            return self.forward(input);
+            return burn(input);
         }
         let bias = self.bias.as_ref().map(|b| b.val());
-        conv2d(input.clone(), self.weight.val(), bias, self.stride, padding).unwrap_or_else(|_| self.forward(input))
+        conv2d(input.clone(), self.weight.val(), bias, self.stride, padding, layout).unwrap_or_else(|_| burn(input))
     }
 }
 

@@ -116,10 +116,17 @@ fn conv2d_matches_burn_forward_and_gradients() {
         let x = random(dims, &device);
         let w = random([out_channels, dims[1], kernel[0], kernel[1]], &device);
         let b = random([out_channels], &device);
-        let ours = run(&x, &w, &b, 8, |x, w, b| conv2d(x, w, Some(b), stride, padding).expect("valid shapes"));
         let burns =
             run(&x, &w, &b, 8, |x, w, b| burn_conv2d(x, w, Some(b), ConvOptions::new(stride, padding, [1; 2], 1)));
-        compare(ours, burns, &format!("conv2d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
+        let ours = run(&x, &w, &b, 8, |x, w, b| {
+            conv2d(x, w, Some(b), stride, padding, Layout::ChannelsFirst).expect("valid shapes")
+        });
+        compare(ours, burns.clone(), &format!("conv2d {dims:?} k{kernel:?} s{stride:?} p{padding:?}"));
+        let last = run(&x, &w, &b, 8, |x, w, b| {
+            let x = x.permute([0, 2, 3, 1]);
+            conv2d(x, w, Some(b), stride, padding, Layout::ChannelsLast).expect("valid shapes").permute([0, 3, 1, 2])
+        });
+        compare(last, burns, &format!("conv2d {dims:?} k{kernel:?} s{stride:?} p{padding:?} channels last"));
     }
 }
 
@@ -211,11 +218,16 @@ fn modules_run_through_the_fast_path_with_their_own_options() {
         let conv = Conv2dConfig::new([3, 4], [3; 2]).with_padding(padding.clone()).init(&device);
         let (fast, plain) = (values(conv.forward_fast(image.clone())), values(conv.forward(image.clone())));
         assert_close(&format!("Conv2d, {padding:?}"), &fast, &plain);
+        let last = values(conv.forward_channels_last(image.clone().permute([0, 2, 3, 1])));
+        let plain_last = values(conv.forward(image.clone()).permute([0, 2, 3, 1]));
+        assert_close(&format!("Conv2d, {padding:?}, channels last"), &last, &plain_last);
     }
-    // Wide layers stay on burn's op (the same numbers either way).
-    let wide = Conv2dConfig::new([128, 128], [1; 2]).init(&device);
-    let x = random([1, 128, 3, 3], &device);
-    assert_close("Conv2d, 128 -> 128", &values(wide.forward_fast(x.clone())), &values(wide.forward(x)));
+    // Wide layers stay on burn's op (the same numbers either way, in either layout).
+    let wide = Conv2dConfig::new([256, 256], [1; 2]).init(&device);
+    let x = random([1, 256, 3, 3], &device);
+    assert_close("Conv2d, 256 -> 256", &values(wide.forward_fast(x.clone())), &values(wide.forward(x.clone())));
+    let last = values(wide.forward_channels_last(x.clone().permute([0, 2, 3, 1])));
+    assert_close("Conv2d, 256 -> 256, last", &last, &values(wide.forward(x).permute([0, 2, 3, 1])));
 }
 
 #[test]
@@ -239,6 +251,7 @@ fn mismatched_shapes_are_errors_naming_what_was_expected() {
     let message = conv_transpose3d(x, zeros([3, 2, 2, 2, 2]), None, geometry, first).unwrap_err().to_string();
     assert!(message.contains("does not fit"), "{message}");
     let image = Tensor::<4>::zeros([1, 3, 4, 4], &device);
-    let message = conv2d(image, Tensor::zeros([2, 5, 3, 3], &device), None, [1; 2], [1; 2]).unwrap_err().to_string();
+    let message =
+        conv2d(image, Tensor::zeros([2, 5, 3, 3], &device), None, [1; 2], [1; 2], first).unwrap_err().to_string();
     assert!(message.starts_with("conv2d") && message.contains("5 input channels"), "{message}");
 }
