@@ -116,9 +116,9 @@ enum Taps {
 }
 
 /// burn's `[out, in, kd, kh, kw]` weight in one of the kernels' layouts (this runs on every
-/// call: at batch 1 it was 15% of a network's inference). A few tasks, each a run of taps,
-/// reading the weight in its own order: one task per tap read every cache line of it once per
-/// tap for one value.
+/// call: at batch 1 it was 15-18% of a network's inference). One task per thread, each a run of
+/// taps: one task per tap read every cache line of the weight once per tap for one value, and
+/// writing in the weight's order touched a new cache line on every store.
 fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_order: Taps) -> Vec<f32> {
     let (c, o, taps) = (g.in_channels, g.out_channels, g.taps());
     let (rows, cols) = match layout {
@@ -128,18 +128,22 @@ fn relayout_weight(g: &Geometry, weight: &[f32], layout: WeightLayout, taps_orde
     let cols_pad = cols.div_ceil(LANES) * LANES;
     let tap_len = rows * cols_pad;
     let mut out = vec![0.0f32; taps * tap_len];
-    let per_task = taps.div_ceil(2 * rayon::current_num_threads());
+    let per_task = taps.div_ceil(rayon::current_num_threads());
     out.par_chunks_mut(per_task * tap_len).enumerate().for_each(|(t, out)| {
         let first = t * per_task;
-        for (pair, src) in weight.chunks_exact(taps).enumerate() {
-            let (oc, ic) = (pair / c, pair % c);
-            let at = match layout {
-                WeightLayout::InOut => ic * cols_pad + oc,
-                WeightLayout::OutIn => oc * cols_pad + ic,
-            };
-            for (j, out) in out.chunks_exact_mut(tap_len).enumerate() {
-                let k = first + j;
-                out[at] = src[if taps_order == Taps::Flipped { taps - 1 - k } else { k }];
+        // In the output's order, row by row: each tap's row fills whole cache lines, and the
+        // weight is read as one run of taps per (out, in) pair, neighbouring runs in turn.
+        for r in 0..rows {
+            for col in 0..cols {
+                let (oc, ic) = match layout {
+                    WeightLayout::InOut => (col, r),
+                    WeightLayout::OutIn => (r, col),
+                };
+                let src = &weight[(oc * c + ic) * taps..][..taps];
+                for (j, out) in out.chunks_exact_mut(tap_len).enumerate() {
+                    let k = first + j;
+                    out[r * cols_pad + col] = src[if taps_order == Taps::Flipped { taps - 1 - k } else { k }];
+                }
             }
         }
     });
