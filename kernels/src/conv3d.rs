@@ -254,7 +254,7 @@ pub(crate) const LANES: usize = 8;
 /// chunks of output channels: 12 accumulators of the 16 AVX2 registers).
 const VOXELS: usize = 6;
 /// Input channels accumulated together in the weight gradient, sharing each gradient vector.
-pub(crate) const CHANNELS: usize = 4;
+const CHANNELS: usize = 4;
 /// Output voxels per tile of the weight gradient.
 pub(crate) const TILE: usize = 64;
 
@@ -333,7 +333,7 @@ fn forward_block<const N: usize, const CH: usize>(
 /// Output voxels blocked together in the forward, largest first: `VOXELS`, then smaller blocks
 /// for what is left of a task (a lone voxel has one accumulator per chunk, and its FMAs wait
 /// on each other).
-pub(crate) const FORWARD_BLOCKS: [usize; 4] = [VOXELS, 4, 2, 1];
+const FORWARD_BLOCKS: [usize; 4] = [VOXELS, 4, 2, 1];
 /// Output voxels per tile of the forward: every chunk of output channels is done for a tile
 /// before the next, so that its input rows stay in cache across the chunks.
 pub(crate) const FORWARD_TILE: usize = 16 * VOXELS;
@@ -342,7 +342,7 @@ pub(crate) const FORWARD_TILE: usize = 16 * VOXELS;
 /// next chunk of `LANES` with `pair`), stored into the tile's `[voxels, o]` output.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn forward_run<const N: usize>(
+fn forward_run<const N: usize>(
     out: &mut [f32],
     x: &[f32],
     wt: &[f32],
@@ -372,6 +372,31 @@ pub(crate) fn forward_run<const N: usize>(
     }
 }
 
+/// Every voxel of a tile in blocks of [`FORWARD_BLOCKS`], output channels `chunk` (and the next
+/// chunk of `LANES` with `pair`).
+#[inline(always)]
+pub(crate) fn forward_chunk(
+    out: &mut [f32],
+    x: &[f32],
+    wt: &[f32],
+    rows: &[usize],
+    offsets: &[usize],
+    co: (usize, usize),
+    at: (usize, bool),
+) {
+    let mut v0 = 0;
+    while v0 < rows.len() {
+        let n = FORWARD_BLOCKS.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
+        match n {
+            VOXELS => forward_run::<VOXELS>(out, x, wt, rows, offsets, co, at, v0),
+            4 => forward_run::<4>(out, x, wt, rows, offsets, co, at, v0),
+            2 => forward_run::<2>(out, x, wt, rows, offsets, co, at, v0),
+            _ => forward_run::<1>(out, x, wt, rows, offsets, co, at, v0),
+        }
+        v0 += n;
+    }
+}
+
 multiversion!(forward_task(
     out: &mut [f32],
     x: &[f32],
@@ -387,18 +412,7 @@ multiversion!(forward_task(
         let out = &mut out[t * FORWARD_TILE * o..][..rows.len() * o];
         // Pairs of chunks (the last one alone when their number is odd), then voxels in blocks.
         for chunk in (0..o_pad).step_by(2 * LANES) {
-            let at = (chunk, chunk + LANES < o_pad);
-            let mut v0 = 0;
-            while v0 < rows.len() {
-                let n = FORWARD_BLOCKS.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
-                match n {
-                    VOXELS => forward_run::<VOXELS>(out, x, wt, rows, offsets, (c, o), at, v0),
-                    4 => forward_run::<4>(out, x, wt, rows, offsets, (c, o), at, v0),
-                    2 => forward_run::<2>(out, x, wt, rows, offsets, (c, o), at, v0),
-                    _ => forward_run::<1>(out, x, wt, rows, offsets, (c, o), at, v0),
-                }
-                v0 += n;
-            }
+            forward_chunk(out, x, wt, rows, offsets, (c, o), (chunk, chunk + LANES < o_pad));
         }
     }
 });
@@ -520,7 +534,7 @@ const X_BLOCKS: [usize; 3] = [6, 2, 1];
 /// channels (two at a time), stored into the slab `gx`.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn input_grad_run<const N: usize>(
+fn input_grad_run<const N: usize>(
     gx: &mut [f32],
     grad: &[f32],
     wt: &[f32],
@@ -712,7 +726,7 @@ pub fn input_grad(g: &Geometry, layout: Layout, weight: &[f32], grad: &[f32]) ->
 /// out (padded)]`).
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(crate) fn weight_block<const N: usize, const CH: usize>(
+fn weight_block<const N: usize, const CH: usize>(
     out: &mut [f32],
     x: &[f32],
     grad: &[f32],
@@ -772,26 +786,40 @@ fn weight_grad_tile(
     o_pad: usize,
 ) {
     for (k, &offset) in offsets.iter().enumerate() {
-        let tap = (k, offset);
         // Pairs of chunks (the last one alone when their number is odd).
         for chunk in (0..o_pad).step_by(2 * LANES) {
-            let pair = chunk + LANES < o_pad;
-            let mut ic = 0;
-            while ic + CHANNELS <= c {
-                if pair {
-                    weight_block::<CHANNELS, 2>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
-                } else {
-                    weight_block::<CHANNELS, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
-                }
-                ic += CHANNELS;
-            }
-            while ic < c {
-                for chunk in (chunk..o_pad.min(chunk + 2 * LANES)).step_by(LANES) {
-                    weight_block::<1, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
-                }
-                ic += 1;
-            }
+            weight_chunk(acc, x, grad, rows, (k, offset), (c, o_pad), chunk);
         }
+    }
+}
+
+/// Every input channel of tap `tap` in blocks of [`CHANNELS`] (then one by one), output
+/// channels `chunk` and, when there is one, the next chunk of `LANES`.
+#[inline(always)]
+pub(crate) fn weight_chunk(
+    acc: &mut [f32],
+    x: &[f32],
+    grad: &[f32],
+    rows: &[usize],
+    tap: (usize, usize),
+    (c, o_pad): (usize, usize),
+    chunk: usize,
+) {
+    let pair = chunk + LANES < o_pad;
+    let mut ic = 0;
+    while ic + CHANNELS <= c {
+        if pair {
+            weight_block::<CHANNELS, 2>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+        } else {
+            weight_block::<CHANNELS, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+        }
+        ic += CHANNELS;
+    }
+    while ic < c {
+        for chunk in (chunk..o_pad.min(chunk + 2 * LANES)).step_by(LANES) {
+            weight_block::<1, 1>(acc, x, grad, rows, tap, c, o_pad, ic, chunk);
+        }
+        ic += 1;
     }
 }
 

@@ -6,9 +6,7 @@
 use std::arch::x86_64::*;
 use std::sync::atomic::{AtomicBool, Ordering};
 
-use super::{
-    Axes, CHANNELS, FORWARD_BLOCKS, FORWARD_TILE, GatherRun, Geometry, LANES, TILE, forward_run, input_grad_slab_with,
-};
+use super::{Axes, FORWARD_TILE, GatherRun, Geometry, LANES, TILE, forward_chunk, input_grad_slab_with, weight_chunk};
 
 /// Off in tests that check the 8-lane path on a CPU that has AVX-512.
 static ALLOWED: AtomicBool = AtomicBool::new(true);
@@ -157,17 +155,7 @@ pub(super) unsafe fn forward_task(
                     tile::<1, 16>(out, x, wt, rows, offsets, (c, o), chunk, SINGLE_BLOCKS);
                     chunk += WIDE;
                 } else {
-                    let mut v0 = 0;
-                    while v0 < rows.len() {
-                        let n = FORWARD_BLOCKS.into_iter().find(|&n| v0 + n <= rows.len()).unwrap_or(1);
-                        match n {
-                            6 => forward_run::<6>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
-                            4 => forward_run::<4>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
-                            2 => forward_run::<2>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
-                            _ => forward_run::<1>(out, x, wt, rows, offsets, (c, o), (chunk, false), v0),
-                        }
-                        v0 += n;
-                    }
+                    forward_chunk(out, x, wt, rows, offsets, (c, o), (chunk, false));
                     chunk += LANES;
                 }
             }
@@ -280,14 +268,8 @@ pub(super) unsafe fn weight_grad_item(
                         weight_channels::<1, 16>(acc, x, grad, tile, tap, (c, o_pad), chunk, SINGLE_CHANNELS);
                         chunk += WIDE;
                     } else {
-                        let mut ic = 0;
-                        while ic + CHANNELS <= c {
-                            super::weight_block::<CHANNELS, 1>(acc, x, grad, tile, tap, c, o_pad, ic, chunk);
-                            ic += CHANNELS;
-                        }
-                        for ic in ic..c {
-                            super::weight_block::<1, 1>(acc, x, grad, tile, tap, c, o_pad, ic, chunk);
-                        }
+                        // The last chunk of 8 (`chunk + LANES == o_pad`): the 8-lane blocks.
+                        weight_chunk(acc, x, grad, tile, tap, (c, o_pad), chunk);
                         chunk += LANES;
                     }
                 }

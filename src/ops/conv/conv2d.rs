@@ -26,16 +26,14 @@ pub fn conv2d(
     padding: [usize; 2],
     layout: Layout,
 ) -> Result<Tensor<4>> {
-    // A depth axis of size 1 just before h: `[b, c, 1, h, w]` or `[b, 1, h, w, c]`.
-    let volume = |t: Tensor<4>, depth_at: usize| {
-        let mut dims = t.dims().to_vec();
-        dims.insert(depth_at, 1);
-        t.reshape(<[usize; 5]>::try_from(dims).expect("five dims"))
+    // A depth axis of size 1 just before h.
+    let x = match (layout, x.dims()) {
+        (Layout::ChannelsFirst, [b, c, h, w]) => x.reshape([b, c, 1, h, w]),
+        (Layout::ChannelsLast, [b, h, w, c]) => x.reshape([b, 1, h, w, c]),
     };
-    let depth_at = if layout == Layout::ChannelsFirst { 2 } else { 1 };
     let [o, i, kh, kw] = weight.dims();
     let out = conv3d(
-        volume(x, depth_at),
+        x,
         weight.reshape([o, i, 1, kh, kw]),
         bias,
         [1, stride[0], stride[1]],
@@ -46,7 +44,8 @@ pub fn conv2d(
         Error::Shape { message, .. } => Error::shape("conv2d", format!("{message} (as a volume of depth 1)")),
         e => e,
     })?;
-    let mut dims = out.dims().to_vec();
-    dims.remove(depth_at);
-    Ok(out.reshape(<[usize; 4]>::try_from(dims).expect("four dims")))
+    Ok(match (layout, out.dims()) {
+        (Layout::ChannelsFirst, [b, o, _, ho, wo]) => out.reshape([b, o, ho, wo]),
+        (Layout::ChannelsLast, [b, _, ho, wo, o]) => out.reshape([b, ho, wo, o]),
+    })
 }

@@ -25,7 +25,7 @@ use burn::tensor::TensorData;
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
 use deformnet_kernels::conv3d::{self as kernel, Geometry};
 
-use super::{Layout, channels_first_dims as dims_first, dims_in};
+use super::{Layout, TO_CHANNELS_FIRST, TO_CHANNELS_LAST, channels_first_dims as dims_first, dims_in};
 
 use crate::ops::flex_slices::{contiguous_f32, values};
 
@@ -69,20 +69,17 @@ fn options(stride: [usize; 3], padding: [usize; 3]) -> ConvOptions<3> {
 mod burn_ops {
     use super::*;
 
-    const TO_FIRST: [usize; 5] = [0, 4, 1, 2, 3];
-    const TO_LAST: [usize; 5] = [0, 2, 3, 4, 1];
-
     fn first<B: Backend>(x: FloatTensor<B>, layout: Layout) -> FloatTensor<B> {
         match layout {
             Layout::ChannelsFirst => x,
-            Layout::ChannelsLast => B::float_permute(x, &TO_FIRST),
+            Layout::ChannelsLast => B::float_permute(x, &TO_CHANNELS_FIRST),
         }
     }
 
     fn back<B: Backend>(x: FloatTensor<B>, layout: Layout) -> FloatTensor<B> {
         match layout {
             Layout::ChannelsFirst => x,
-            Layout::ChannelsLast => B::float_permute(x, &TO_LAST),
+            Layout::ChannelsLast => B::float_permute(x, &TO_CHANNELS_LAST),
         }
     }
 

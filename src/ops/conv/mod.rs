@@ -62,13 +62,18 @@ pub trait Conv3dFast {
     fn forward_in(&self, input: Tensor<5>, layout: Layout) -> Tensor<5>;
 }
 
+/// The permutation from channels-first `[b, c, d, h, w]` to channels-last `[b, d, h, w, c]`,
+/// and back.
+const TO_CHANNELS_LAST: [usize; 5] = [0, 2, 3, 4, 1];
+const TO_CHANNELS_FIRST: [usize; 5] = [0, 4, 1, 2, 3];
+
 /// A channels-first volume `[batch, channels, d, h, w]` as channels-last `[batch, d, h, w,
 /// channels]` (a reshape for one channel, else a permutation that the first convolution
 /// copies once).
 pub fn channels_last(x: Tensor<5>) -> Tensor<5> {
     match x.dims() {
         [b, 1, d, h, w] => x.reshape([b, d, h, w, 1]),
-        _ => x.permute([0, 2, 3, 4, 1]),
+        _ => x.permute(TO_CHANNELS_LAST),
     }
 }
 
@@ -76,7 +81,7 @@ pub fn channels_last(x: Tensor<5>) -> Tensor<5> {
 fn burn_forward(input: Tensor<5>, layout: Layout, forward: impl FnOnce(Tensor<5>) -> Tensor<5>) -> Tensor<5> {
     match layout {
         Layout::ChannelsFirst => forward(input),
-        Layout::ChannelsLast => forward(input.permute([0, 4, 1, 2, 3])).permute([0, 2, 3, 4, 1]),
+        Layout::ChannelsLast => forward(input.permute(TO_CHANNELS_FIRST)).permute(TO_CHANNELS_LAST),
     }
 }
 
@@ -172,10 +177,10 @@ impl Conv2dFast for Conv2d {
 }
 
 /// Dims in `layout` of a volume of channels-first dims `[b, c, d, h, w]`.
-fn dims_in(layout: Layout, [b, c, d, h, w]: [usize; 5]) -> [usize; 5] {
+fn dims_in(layout: Layout, dims: [usize; 5]) -> [usize; 5] {
     match layout {
-        Layout::ChannelsFirst => [b, c, d, h, w],
-        Layout::ChannelsLast => [b, d, h, w, c],
+        Layout::ChannelsFirst => dims,
+        Layout::ChannelsLast => TO_CHANNELS_LAST.map(|i| dims[i]),
     }
 }
 
@@ -183,7 +188,7 @@ fn dims_in(layout: Layout, [b, c, d, h, w]: [usize; 5]) -> [usize; 5] {
 fn channels_first_dims(layout: Layout, dims: [usize; 5]) -> [usize; 5] {
     match layout {
         Layout::ChannelsFirst => dims,
-        Layout::ChannelsLast => [dims[0], dims[4], dims[1], dims[2], dims[3]],
+        Layout::ChannelsLast => TO_CHANNELS_FIRST.map(|i| dims[i]),
     }
 }
 
