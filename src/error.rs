@@ -27,6 +27,42 @@ pub enum Error {
     /// A backend could not be initialised (for example no wgpu adapter).
     #[error("backend {backend}: {message}")]
     Backend { backend: String, message: String },
+    /// A training run stopped because its loss stayed non-finite; its last good checkpoint is kept.
+    #[error(
+        "training diverged: {bad_steps} step(s) in a row with a non-finite loss (up to step {step}); the last good \
+         checkpoint is kept in {checkpoints} (try a lower learning rate)"
+    )]
+    Diverged { step: u64, bad_steps: usize, checkpoints: PathBuf },
+    /// A fresh run was asked for in a folder that already holds one (or a bundle in a non-empty folder).
+    #[error("{dir} already holds {what}; resume it or choose another folder")]
+    AlreadyExists { dir: PathBuf, what: &'static str },
+    /// A run folder, checkpoint or bundle cannot be used: none there, torn, or made with another config.
+    #[error("{path}: {problem}")]
+    Checkpoint { path: PathBuf, problem: CheckpointProblem },
+    /// A value could not be turned into JSON (a bug or a non-finite float where JSON has none).
+    #[error("cannot serialize {what}: {source}")]
+    Serialization {
+        what: &'static str,
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A job over many items finished, but some of them failed (each was reported as it failed).
+    #[error("{failed} of {total} {what} failed; first: {first}")]
+    ItemsFailed { what: &'static str, failed: usize, total: usize, first: String },
+}
+
+/// Why a run folder, checkpoint or bundle cannot be used ([`Error::Checkpoint`]).
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum CheckpointProblem {
+    /// The folder holds no checkpoint (or none that loads).
+    #[error("no checkpoint to resume from or load")]
+    Missing,
+    /// Its recorded config differs from the one asked for; the fields that differ.
+    #[error("made with another configuration (recorded vs requested): {0}")]
+    Foreign(String),
+    /// A file of it is torn or unreadable.
+    #[error("damaged: {0}")]
+    Damaged(String),
 }
 
 /// `Result` with [`Error`].
@@ -46,6 +82,11 @@ impl Error {
     /// A shape or length mismatch in the op named `op`.
     pub fn shape(op: &'static str, message: impl Into<String>) -> Self {
         Error::Shape { op, message: message.into() }
+    }
+
+    /// A serialization failure of `what` ("the run configuration").
+    pub fn serialization(what: &'static str, source: serde_json::Error) -> Self {
+        Error::Serialization { what, source }
     }
 
     /// Attach a file to an error that came from validating that file's content.

@@ -39,4 +39,4 @@ pub mod train;
 #[cfg(test)]
 mod testing;
 
-pub use error::{Error, Result};
+pub use error::{CheckpointProblem, Error, Result};

@@ -18,7 +18,7 @@ mod test_util;
 pub use self::image::{ImageOptions, composite, image_to_chw, load_image_rgb, load_image_rgba};
 pub use atomic::{write_atomic, write_atomic_bytes};
 pub use binvox::{decode_binvox, encode_binvox, read_binvox, write_binvox};
-pub use json::read_json;
+pub use json::{read_json, write_json};
 pub use npy::{NpyArray, read_npy_f32, read_npy_f64, read_npy_i64, write_npy_f32, write_npy_i64};
 pub use npz::{read_npz_f32, write_npz_f32};
 pub use obj::{FaceMaterials, ObjContents, ObjOptions, read_obj, read_obj_with, write_obj};
