@@ -29,7 +29,7 @@ pub enum Error {
     Backend { backend: String, message: String },
     /// A training run stopped because its loss stayed non-finite; its last good checkpoint is kept.
     #[error(
-        "training diverged: {bad_steps} step(s) in a row with a non-finite loss (up to step {step}); the last good \
+        "training diverged: {bad_steps} steps in a row with a non-finite loss (up to step {step}); the last good \
          checkpoint is kept in {checkpoints} (try a lower learning rate)"
     )]
     Diverged { step: u64, bad_steps: usize, checkpoints: PathBuf },

@@ -11,12 +11,13 @@
 //! - [`data`]: ShapeNet / 3D-R2N2 layouts, the procedural generator ([`data::synth`]), the
 //!   preprocessing cache and training batches (on `io`, `render` and `geometry`).
 //! - [`model`]: the networks' burn modules: the Inception trunk and the retrieval embedding, the
-//!   voxel encoder, U-Net decoder, FFD head and fusion, the deformation loss, PyTorch `.npz` weights
+//!   voxel encoder, U-Net decoder, FFD head and fusion, the one training loss, PyTorch `.npz` weights
 //!   and the reference network (on `ops`).
 //! - [`retrieval`]: metric-learning losses, augmentation, the shape index and the retrieval
 //!   template sampler (on `model` and `data`).
-//! - [`train`] and [`eval`]: what training loops share (checkpoints that resume exactly, the run
-//!   folder's configuration record and metrics log), the training loops and the evaluations.
+//! - [`train`] and [`eval`]: the one run driver ([`train::drive`]: a run folder's rules and the
+//!   step loop) with the tasks it drives (DeformNet, the retrieval embedding) and what they share
+//!   (checkpoints that resume exactly, the configuration record and metrics log); the evaluations.
 //!
 //! Leaves that any layer may use: [`error`] (the one error enum), [`progress`] (the callback long
 //! jobs report through) and [`backend`] (which burn [`Device`](burn::tensor::Device) to run on; the

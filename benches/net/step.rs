@@ -1,11 +1,13 @@
-//! One timed training step (forward, Chamfer loss, backward, Adam with the paper's betas),
-//! shared by `benches/net.rs` and `examples/refnet_timing.rs` (both include `timing` too).
+//! One timed training step (forward, the training loss, backward, Adam), with the loss and the
+//! optimizer of `DeformTrainConfig::paper`, so that a change to either is timed; shared by
+//! `benches/net.rs` and `examples/refnet_timing.rs` (both include `timing` too).
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::optim::GradientsParams;
 use burn::tensor::{Device, Tensor};
-use deformnet::model::chamfer_deformation_loss;
+use deformnet::model::DeformNetConfig;
 use deformnet::ops::ffd::FfdBasis;
+use deformnet::train::deformnet::{DeformTrainConfig, TemplateChoice};
 
 /// A training step's inputs.
 pub struct StepInputs<'a> {
@@ -26,16 +28,25 @@ pub fn time_training_step<M: Module>(
     device: &Device,
     (warmup, samples, budget): (usize, usize, f64),
 ) -> deformnet::Result<()> {
-    let mut optimizer = AdamConfig::new().with_beta_1(0.95).with_epsilon(1e-8).init();
+    // The paper's training settings; the network config only sets the lattice the regularizer
+    // is scaled for, 4 x 4 x 4 like every network timed here.
+    let config = DeformTrainConfig::paper(DeformNetConfig::small(), TemplateChoice::RandomSameCategory, 1);
+    let loss = config.training_loss()?;
+    let rate = config.learning_rate;
+    let mut optimizer = config.optimizer();
     let mut model = Some(net);
     let mut failed = None;
     crate::timing::time_case(name, warmup, samples, budget, || {
         let m = model.take().expect("the model is put back after every step");
         let offsets = forward(&m, inputs.image.clone(), inputs.voxels.clone());
-        match chamfer_deformation_loss(offsets, inputs.basis, inputs.target.clone()) {
-            Ok(out) => {
-                let grads = GradientsParams::from_grads(out.loss.backward(), &m);
-                let m = optimizer.step(5e-4, m, grads);
+        let terms = inputs
+            .basis
+            .deform_grid(offsets.clone())
+            .and_then(|points| loss.forward(points, offsets, inputs.target.clone(), None));
+        match terms {
+            Ok(terms) => {
+                let grads = GradientsParams::from_grads(terms.total.backward(), &m);
+                let m = optimizer.step(rate, m, grads);
                 // Wait for the update (an asynchronous device would defer it to the next step).
                 if let Err(e) = device.sync() {
                     eprintln!("{name}: sync failed: {e:?}");

@@ -43,8 +43,10 @@ impl Progress for Bar {
 
     fn warn(&self, message: &str) {
         match &*self.bar.lock().unwrap_or_else(|e| e.into_inner()) {
-            Some(b) => b.println(format!("warning: {message}")),
-            None => eprintln!("warning: {message}"),
+            // A hidden bar (stderr not a terminal: a log file, a pipe) drops what it is asked to
+            // print, and a warning must still reach the log.
+            Some(b) if !b.is_hidden() => b.println(format!("warning: {message}")),
+            _ => eprintln!("warning: {message}"),
         }
     }
 

@@ -14,9 +14,7 @@ use deformnet::progress::Progress;
 use deformnet::render::R2N2_IMAGE_SIZE;
 use deformnet::retrieval::augment::AugmentConfig;
 use deformnet::retrieval::{Embedder, MetricLoss, RetrievalIndex, ViewSelection, ViewSet};
-use deformnet::train::retrieval::{
-    RetrievalTrainConfig, Session, Start, TRAIN_STATE_FILE, read_state, train_retrieval,
-};
+use deformnet::train::retrieval::{RetrievalTrainConfig, Session, Start, read_run_config, train_retrieval};
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
@@ -40,7 +38,7 @@ pub struct TrainRetrievalArgs {
     pub split_file: Option<PathBuf>,
     /// Network: `small`, `paper` or a JSON file of an EmbeddingNetConfig.
     #[arg(long, default_value = "small")]
-    pub config: String,
+    pub config: deformnet::model::NetworkChoice,
     /// Total steps of the run.
     #[arg(long, default_value_t = 3000)]
     pub steps: usize,
@@ -90,18 +88,6 @@ pub struct TrainRetrievalArgs {
     /// that `train` can use as templates.
     #[arg(long)]
     pub cache: Option<PathBuf>,
-}
-
-fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
-    match spec {
-        "small" => Ok(EmbeddingNetConfig::small()),
-        "paper" => Ok(EmbeddingNetConfig::paper()),
-        file => {
-            let c: EmbeddingNetConfig = deformnet::io::read_json(file, "an embedding network config")?;
-            c.validate().map_err(|e| e.in_file(file))?;
-            Ok(c)
-        }
-    }
 }
 
 /// The dataset's shapes with renderings and the split.
@@ -165,9 +151,9 @@ pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
         }
     };
     let mut config = match start {
-        Start::Resume => read_state(&run.join(TRAIN_STATE_FILE))?.config,
+        Start::Resume => read_run_config(&run)?,
         Start::Fresh => {
-            let mut net = net_config(&a.config)?;
+            let mut net: EmbeddingNetConfig = a.config.resolve()?;
             if a.category_weight > 0.0 {
                 net.categories = Some(net.categories.unwrap_or(deformnet::data::Category::ALL.len()));
             }
@@ -210,7 +196,8 @@ pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
     let t = Instant::now();
     let heldout = (!heldout.is_empty()).then_some(&heldout);
     let state = train_retrieval(&train_views, heldout, &config, &run, session, &device, &bar)?;
-    println!("{} steps in {:.1} s, loss {:.4}", state.step, t.elapsed().as_secs_f64(), state.recent_loss);
+    let loss = state.recent_loss.map_or_else(|| "-".to_string(), |l| format!("{l:.4}"));
+    println!("{} steps in {:.1} s, loss {loss}", state.step, t.elapsed().as_secs_f64());
     for r in &state.recalls {
         println!("  step {:>6}: held-out recall@1 {:.3}, @5 {:.3}", r.step, r.recall_at_1, r.recall_at_5);
     }

@@ -1,21 +1,17 @@
 //! `deformnet train`: DeformNet on a dataset and its cache, with retrieved templates.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 
-use deformnet::data::batch::{
-    DatasetConfig, ImageConfig, Mixture, RandomSameCategory, ShapeViewDataset, TemplatePool, TemplateSampler,
-};
 use deformnet::data::cache::ShapeCache;
-use deformnet::data::{ShapeRecord, Subset, summarize_skipped};
-use deformnet::model::DeformNetConfig;
-use deformnet::progress::Progress;
-use deformnet::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
+use deformnet::data::{Subset, summarize_skipped};
+use deformnet::model::{DeformNetConfig, NetworkChoice};
 use deformnet::train::deformnet::{
     DeformTrainConfig, PointLoss, TemplateChoice, TrainData, read_run_config, train_deformnet,
 };
-use deformnet::train::{CorrespondenceStore, Session, Start};
+use deformnet::train::deformnet_data::build_train_data;
+use deformnet::train::{Session, Start};
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
@@ -34,7 +30,7 @@ pub struct TrainArgs {
     pub split_file: Option<PathBuf>,
     /// Network: `small`, `paper` or a JSON file of a DeformNetConfig.
     #[arg(long, default_value = "small")]
-    pub config: String,
+    pub config: NetworkChoice,
     /// Total steps of the run (a resumed run continues to this count).
     #[arg(long, default_value_t = 10_000)]
     pub steps: u64,
@@ -99,18 +95,6 @@ pub struct TrainArgs {
     pub max_minutes: Option<f64>,
 }
 
-fn net_config(spec: &str) -> Result<DeformNetConfig> {
-    match spec {
-        "small" => Ok(DeformNetConfig::small()),
-        "paper" => Ok(DeformNetConfig::paper()),
-        file => {
-            let c: DeformNetConfig = deformnet::io::read_json(file, "a DeformNet network config")?;
-            c.validate().map_err(|e| e.in_file(file))?;
-            Ok(c)
-        }
-    }
-}
-
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum PointLossArg {
     Chamfer,
@@ -118,7 +102,7 @@ pub enum PointLossArg {
 }
 
 fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
-    let mut model = net_config(&a.config)?;
+    let mut model: DeformNetConfig = a.config.resolve()?;
     if a.no_skips {
         model.skips = false;
     }
@@ -127,7 +111,7 @@ fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
     }
     let templates = match &a.retrieval {
         Some(r) if !a.no_retrieval => {
-            TemplateChoice::Retrieval { index: r.display().to_string(), random_fraction: a.random_templates }
+            TemplateChoice::Retrieval { index: r.clone(), random_fraction: a.random_templates }
         }
         _ => TemplateChoice::RandomSameCategory,
     };
@@ -152,7 +136,7 @@ fn fresh_config(a: &TrainArgs) -> Result<DeformTrainConfig> {
     Ok(c)
 }
 
-/// The datasets with their template samplers.
+/// The datasets of the run: the dataset scanned and split here, the rest in the library.
 fn datasets(
     a: &TrainArgs,
     config: &DeformTrainConfig,
@@ -163,56 +147,10 @@ fn datasets(
     let cache = ShapeCache::open(&a.cache)?;
     let train = split.select(&index, Subset::Train);
     let test = spread(split.select(&index, Subset::Test), a.val_shapes);
-    let (pool, skipped) = TemplatePool::cached(&train, &cache);
-    report_skipped("template", &skipped);
-    let image = ImageConfig { size: config.model.image_size() as u32, ..ImageConfig::default() };
-    let data_config = DatasetConfig { image, dense_targets: false, seed: config.seed };
-    let progress: Arc<dyn Progress + Send + Sync> = bar.clone();
-    let build = |records: &[&ShapeRecord], sampler: Box<dyn TemplateSampler>, seed: u64| -> Result<ShapeViewDataset> {
-        let (d, skipped) = ShapeViewDataset::new(
-            records,
-            cache.clone(),
-            pool.clone(),
-            sampler,
-            DatasetConfig { seed, ..data_config },
-            progress.clone(),
-        )?;
-        report_skipped("target", &skipped);
-        Ok(d)
-    };
-    let random = |seed| Box::new(RandomSameCategory { seed }) as Box<dyn TemplateSampler>;
-    // Validation draws its own fixed views (seed + 1) so they are not the first epoch's.
-    let val_seed = config.seed + 1;
-    let (train_set, validation) = match &config.templates {
-        TemplateChoice::RandomSameCategory => {
-            (build(&train, random(config.seed), config.seed)?, build(&test, random(val_seed), val_seed)?)
-        }
-        TemplateChoice::Retrieval { index: run, random_fraction } => {
-            let run = Path::new(run);
-            let retrieval = RetrievalIndex::load(run)?;
-            let embedder = Embedder::load(run, device)?;
-            let sampler = RetrievalSampler::for_index(&retrieval, RETRIEVAL_CANDIDATES, config.seed)?;
-            let sampler: Box<dyn TemplateSampler> = if *random_fraction > 0.0 {
-                Box::new(Mixture {
-                    first: Box::new(sampler),
-                    second: random(config.seed),
-                    first_fraction: 1.0 - random_fraction,
-                    seed: config.seed,
-                })
-            } else {
-                Box::new(sampler)
-            };
-            let train_set = build(&train, sampler, config.seed)?;
-            // The validation targets are not in the index: query with the image they are shown.
-            let probe = build(&test, random(val_seed), val_seed)?;
-            let sampler = RetrievalSampler::for_images(&retrieval, &embedder, &probe, 0, val_seed)?;
-            (train_set, probe.with_sampler(Box::new(sampler)))
-        }
-    };
-    let validation = (!validation.is_empty()).then(|| Arc::new(validation));
-    let correspondences =
-        (config.loss == PointLoss::EmdCorrespondence).then(|| CorrespondenceStore::in_cache(&cache)).transpose()?;
-    Ok(TrainData { train: Arc::new(train_set), validation, correspondences })
+    let built = build_train_data(&train, &test, &cache, config, device, bar.clone())?;
+    report_skipped("template", &built.skipped_templates);
+    report_skipped("target", &built.skipped_targets);
+    Ok(built.data)
 }
 
 fn report_skipped(what: &str, skipped: &[deformnet::data::Skipped]) {

@@ -51,9 +51,7 @@ impl Embedder {
         // `valid` first: it merges the batch-norm running statistics that training threads keep
         // apart (saving the module itself would write stale ones); parameter ids are kept.
         save_module_atomic(net.valid(), &weights_path(run))?;
-        let text = serde_json::to_string_pretty(config)
-            .map_err(|e| Error::InvalidArgument(format!("cannot serialize the embedding config: {e}")))?;
-        crate::io::write_atomic_bytes(run.join(EMBEDDING_CONFIG_FILE), text.as_bytes())
+        crate::io::write_json(run.join(EMBEDDING_CONFIG_FILE), config, "the embedding config")
     }
 
     pub fn config(&self) -> &EmbeddingNetConfig {

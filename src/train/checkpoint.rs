@@ -20,7 +20,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::progress::Progress;
-use crate::{Error, Result};
+use crate::{CheckpointProblem, Error, Result};
 
 /// The folder of checkpoints inside a run folder.
 pub const CHECKPOINT_DIR: &str = "checkpoints";
@@ -29,6 +29,8 @@ const OPTIMIZER_FILE: &str = "optimizer.bpk";
 const SCHEDULER_FILE: &str = "scheduler.bpk";
 const STATE_FILE: &str = "state.json";
 const PREFIX: &str = "step-";
+/// The hidden folder a checkpoint is written into before it is renamed to `step-N`.
+pub const PARTIAL_PREFIX: &str = ".partial-";
 
 /// Where a ChaCha8 generator stands: with it, the stream continues exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -118,8 +120,11 @@ impl CheckpointStore {
         state: &LoopState,
     ) -> Result<PathBuf> {
         std::fs::create_dir_all(&self.dir).map_err(|e| Error::io(&self.dir, e))?;
-        let partial =
-            tempfile::Builder::new().prefix(".partial-").tempdir_in(&self.dir).map_err(|e| Error::io(&self.dir, e))?;
+        self.remove_partials()?;
+        let partial = tempfile::Builder::new()
+            .prefix(PARTIAL_PREFIX)
+            .tempdir_in(&self.dir)
+            .map_err(|e| Error::io(&self.dir, e))?;
         let p = partial.path();
         let record_error = |file: &str, e: burn::store::RecordError| Error::format(p.join(file), e.to_string());
         // `valid()` first: burn keeps batch-norm running statistics per thread while training and
@@ -129,9 +134,7 @@ impl CheckpointStore {
         if let Some(scheduler) = scheduler {
             scheduler.to_record().save(p.join(SCHEDULER_FILE)).map_err(|e| record_error(SCHEDULER_FILE, e))?;
         }
-        let json = serde_json::to_vec_pretty(state)
-            .map_err(|e| Error::InvalidArgument(format!("cannot serialize the loop state: {e}")))?;
-        crate::io::write_atomic_bytes(p.join(STATE_FILE), &json)?;
+        crate::io::write_json(p.join(STATE_FILE), state, "the loop state")?;
 
         let target = self.path_of(state.step);
         if target.exists() {
@@ -199,10 +202,8 @@ impl CheckpointStore {
     pub fn load_model<M: Module>(&self, step: u64, model: M) -> Result<M> {
         let file = self.path_of(step).join(MODEL_FILE);
         if !self.path_of(step).join(STATE_FILE).is_file() {
-            return Err(Error::InvalidArgument(format!(
-                "{} is not a complete checkpoint",
-                self.path_of(step).display()
-            )));
+            let problem = CheckpointProblem::Damaged("not a complete checkpoint (no state.json)".into());
+            return Err(Error::Checkpoint { path: self.path_of(step), problem });
         }
         model.try_load_file(&file).map_err(|e| Error::format(&file, format!("cannot load the weights: {e}")))
     }
@@ -245,6 +246,19 @@ impl CheckpointStore {
             None => Ok(None),
             Some(e) => Err(e),
         }
+    }
+
+    /// Removes the hidden folders of writes that a killed process never renamed into place (one
+    /// process writes a run's checkpoints, so any found before a write are stale).
+    fn remove_partials(&self) -> Result<()> {
+        let entries = std::fs::read_dir(&self.dir).map_err(|e| Error::io(&self.dir, e))?;
+        for entry in entries.flatten() {
+            if entry.file_name().to_str().is_some_and(|n| n.starts_with(PARTIAL_PREFIX)) {
+                let p = entry.path();
+                std::fs::remove_dir_all(&p).map_err(|e| Error::io(&p, e))?;
+            }
+        }
+        Ok(())
     }
 
     fn prune(&self, best: Option<u64>) -> Result<()> {

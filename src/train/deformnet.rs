@@ -1,37 +1,31 @@
 //! Training DeformNet end to end through the FFD layer (paper, sections 3 and 4): the network
 //! predicts control-point offsets for an (image, template) pair, the template's points are
 //! deformed, and the loss is the Chamfer distance to the target's points plus the offset
-//! regularizers. burn's Adam and step schedule; a hand-written loop because exact resume needs
-//! checkpoints between epochs (see [`CheckpointStore`]).
-//!
-//! A run folder holds `config.json` (the [`DeformTrainConfig`], checked on resume),
-//! `metrics.jsonl` (training and validation records) and `checkpoints/`.
+//! regularizers ([`DeformationLoss`]). burn's Adam and step schedule, on the shared [`drive`]
+//! loop, which owns the run folder: `config.json` (the [`DeformTrainConfig`], checked on
+//! resume), `metrics.jsonl` (training and validation records) and `checkpoints/`.
 
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Instant;
 
 use burn::lr_scheduler::module_lr_scheduler::ModuleLrScheduler;
 use burn::lr_scheduler::step::StepLrSchedulerConfig;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, MultiGradientsParams};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
-use rand::SeedableRng;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::correspondences::CorrespondenceStore;
+use super::driver::{RunPolicy, RunReport, Schedule, StepFigures, StepOutcome, TrainTask, ValidationFigures, drive};
 use super::validate::{Validation, validate};
-use super::{BestMetric, CheckpointStore, LoopState, MetricsLog, RngState, Session, Start, record_config};
-use crate::data::batch::{LoaderConfig, ShapeViewBatch, ShapeViewDataset, ShapeViewLoader};
-use crate::model::{DeformNet, DeformNetConfig};
-use crate::ops::BatchReduction;
-use crate::ops::chamfer::{ChamferOptions, chamfer_distance};
-use crate::ops::emd::emd_loss;
+use super::{CheckpointStore, Session};
+use crate::data::batch::{EpochBatches, LoaderConfig, ShapeViewBatch, ShapeViewDataset, ShapeViewLoader};
+pub use crate::model::PointLoss;
+use crate::model::{DeformNet, DeformNetConfig, DeformationLoss, DeformationTerms};
 use crate::ops::ffd::ffd_displace_grid;
 use crate::ops::host::read_scalar;
-use crate::ops::regularize::{DeformRegularization, DeformRegularizerConfig};
+use crate::ops::regularize::DeformRegularizerConfig;
 use crate::progress::Progress;
-use crate::{Error, Result};
+use crate::{CheckpointProblem, Error, Result};
 
 /// The paper's regularizer weight, `lambda = 0.05`, is against a Chamfer distance summed over
 /// the points (1024 per cloud) and, read the same way, regularizers summed over the offsets.
@@ -55,27 +49,9 @@ pub enum TemplateChoice {
     /// DeformNet's: one of the 5 shapes nearest in the retrieval embedding, same category,
     /// never the target; with `random_fraction` of the draws replaced by a random shape of the
     /// category. `index` names the retrieval run.
-    Retrieval { index: String, random_fraction: f64 },
+    Retrieval { index: std::path::PathBuf, random_fraction: f64 },
     /// The paper's "No Rtrv": any shape of the target's category.
     RandomSameCategory,
-}
-
-/// The point-set term of the training loss (the paper's Table 3 compares the two).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub enum PointLoss {
-    /// Chamfer distance between the deformed template and the target (closed-form gradient).
-    #[default]
-    Chamfer,
-    /// The paper's EMD loss: the distance of each deformed template point to the target point
-    /// the exact EMD matched it with before deformation (a [`CorrespondenceStore`], solved
-    /// once per pair).
-    EmdCorrespondence,
-}
-
-impl PointLoss {
-    fn is_chamfer(&self) -> bool {
-        *self == PointLoss::Chamfer
-    }
 }
 
 /// Everything a DeformNet run depends on besides its data and step count.
@@ -153,8 +129,28 @@ impl DeformTrainConfig {
         Ok(())
     }
 
-    fn optimizer(&self) -> ModuleOptimizer {
+    /// Adam with this config's beta_1 and epsilon (what training and the benchmarks step with).
+    pub fn optimizer(&self) -> ModuleOptimizer {
         AdamConfig::new().with_beta_1(self.beta_1).with_epsilon(self.epsilon).init()
+    }
+
+    /// The training loss: the `loss` field's point-set term plus the `regularizer`.
+    ///
+    /// # Errors
+    /// Regularizer weights that are negative or not finite.
+    pub fn training_loss(&self) -> Result<DeformationLoss> {
+        DeformationLoss::new(self.loss, &self.regularizer)
+    }
+
+    fn policy(&self) -> RunPolicy {
+        RunPolicy {
+            seed: self.seed,
+            log_every: self.log_every,
+            validate_every: self.validate_every,
+            checkpoint_every: self.checkpoint_every,
+            keep_last: self.keep_last,
+            max_bad_steps: self.max_bad_steps,
+        }
     }
 
     fn scheduler(&self) -> Result<ModuleLrScheduler> {
@@ -175,44 +171,62 @@ pub struct TrainData {
 }
 
 /// What one call of [`train_deformnet`] did.
-#[derive(Debug, Clone)]
-pub struct TrainReport {
-    /// Steps of the run done so far.
-    pub step: u64,
-    /// Steps of this call whose loss was not finite (no update made).
-    pub skipped_steps: usize,
-    pub seconds: f64,
-    pub last_validation: Option<Validation>,
-    pub best: Option<BestMetric>,
-}
+pub type TrainReport = RunReport<Validation>;
 
-/// One training record of `metrics.jsonl`: means over the last `log_every` steps.
-#[derive(Debug, Serialize)]
-struct TrainRecord {
-    step: u64,
-    kind: &'static str,
-    loss: f64,
-    chamfer: f64,
+/// The figures of one step, read back to the host (weighted means over the devices' pieces),
+/// and of a `train` record of `metrics.jsonl` (means over `log_every` steps).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct DeformFigures {
+    pub loss: f64,
+    pub chamfer: f64,
     /// The EMD term, when it is the loss (the Chamfer is then logged but not trained on).
     #[serde(skip_serializing_if = "Option::is_none")]
-    emd: Option<f64>,
-    l1: f64,
-    smoothness: f64,
-    learning_rate: f64,
-    steps_per_second: f64,
+    pub emd: Option<f64>,
+    pub l1: f64,
+    pub smoothness: f64,
 }
 
-/// The loss terms of one batch.
-struct StepLoss {
-    total: Tensor<1>,
-    chamfer: Tensor<1>,
-    emd: Option<Tensor<1>>,
-    regularization: DeformRegularization,
+impl StepFigures for DeformFigures {
+    fn loss(&self) -> f64 {
+        self.loss
+    }
+
+    fn accumulate(&mut self, other: &Self) {
+        self.loss += other.loss;
+        self.chamfer += other.chamfer;
+        if let Some(emd) = other.emd {
+            *self.emd.get_or_insert(0.0) += emd;
+        }
+        self.l1 += other.l1;
+        self.smoothness += other.smoothness;
+    }
+
+    fn divide(&mut self, n: f64) {
+        self.loss /= n;
+        self.chamfer /= n;
+        self.emd = self.emd.map(|e| e / n);
+        self.l1 /= n;
+        self.smoothness /= n;
+    }
+
+    fn status(&self) -> String {
+        format!("loss {:.5} (chamfer {:.5})", self.loss, self.chamfer)
+    }
 }
 
-/// Deforms the batch's templates by `model`'s offsets and measures them against the targets,
-/// with the Chamfer loss, or with the EMD loss when `matching` (template point -> target point)
-/// is given; the Chamfer distance is computed either way, for the log.
+impl ValidationFigures for Validation {
+    fn figure(&self) -> f64 {
+        self.chamfer
+    }
+
+    fn status(&self) -> String {
+        format!("validation chamfer {:.5} vs template {:.5} ({:.3}x)", self.chamfer, self.template_chamfer, self.ratio)
+    }
+}
+
+/// The loss terms of one batch. Diverged weights give non-finite offsets, which the losses
+/// refuse as bad input: they are reported as a non-finite loss instead (still on the graph, so
+/// the backward pass runs), and the driver skips the batch.
 ///
 /// # Shapes
 /// - the batch as [`ShapeViewBatch`] documents it; `matching`: `[B, N]`; every output `[1]`
@@ -220,36 +234,26 @@ fn step_loss(
     model: &DeformNet,
     batch: ShapeViewBatch,
     matching: Option<Tensor<2, Int>>,
-    config: &DeformTrainConfig,
-) -> Result<StepLoss> {
+    loss: &DeformationLoss,
+) -> Result<DeformationTerms> {
     let offsets = model.forward(batch.images, batch.template_voxels);
-    // Diverged weights give non-finite offsets, which the losses refuse as bad input: report
-    // them as a non-finite loss instead (still on the graph, so the backward pass runs), and
-    // the loop skips the batch.
     let finite = offsets.clone().inner().is_nan().bool_or(offsets.clone().inner().is_inf()).any().bool_not();
     if !finite.into_scalar::<bool>() {
         let nan = offsets.sum().mul_scalar(f32::NAN);
-        let regularization = DeformRegularization { l1: nan.clone(), smoothness: nan.clone(), total: nan.clone() };
-        return Ok(StepLoss { total: nan.clone(), chamfer: nan.clone(), emd: matching.map(|_| nan), regularization });
+        let regularization = crate::ops::regularize::DeformRegularization {
+            l1: nan.clone(),
+            smoothness: nan.clone(),
+            total: nan.clone(),
+        };
+        return Ok(DeformationTerms {
+            total: nan.clone(),
+            chamfer: nan.clone(),
+            emd: matching.map(|_| nan),
+            regularization: Some(regularization),
+        });
     }
     let points = ffd_displace_grid(batch.template_points, batch.template_basis, offsets.clone())?;
-    let chamfer = chamfer_distance(points.clone(), batch.target_points.clone(), &ChamferOptions::default())?
-        .distance
-        .reduced()?;
-    let emd = matching.map(|m| emd_loss(points, batch.target_points, m, BatchReduction::Mean)).transpose()?;
-    let regularization = config.regularizer.init()?.forward(offsets)?;
-    let fit = emd.clone().unwrap_or_else(|| chamfer.clone());
-    Ok(StepLoss { total: fit + regularization.total.clone(), chamfer, emd, regularization })
-}
-
-/// The figures of one step, read back to the host (weighted means over the devices' pieces).
-#[derive(Debug, Clone, Copy, Default)]
-struct StepFigures {
-    loss: f64,
-    chamfer: f64,
-    emd: Option<f64>,
-    l1: f64,
-    smoothness: f64,
+    loss.forward(points, offsets, batch.target_points, matching)
 }
 
 /// One data-parallel step's gradients and figures. The batch is split over `devices` (one
@@ -265,9 +269,9 @@ fn data_parallel_step(
     batch: ShapeViewBatch,
     devices: &[Device],
     correspondences: Option<&CorrespondenceStore>,
-    config: &DeformTrainConfig,
+    loss: &DeformationLoss,
     progress: &dyn Progress,
-) -> Result<(Vec<(GradientsParams, Device)>, StepFigures)> {
+) -> Result<StepOutcome<DeformFigures>> {
     const OP: &str = "train_deformnet";
     let b = batch.len();
     let matching = correspondences.map(|c| c.matchings(&batch, progress)).transpose()?;
@@ -279,30 +283,136 @@ fn data_parallel_step(
         let matching = matching.as_ref().map(|m| m.clone().narrow(0, start, len).to_device(device));
         start += len;
         let replica = model.clone().fork(device);
-        let loss = step_loss(&replica, piece.to_device(device), matching, config)?;
-        pieces.push((replica, loss, share, device.clone()));
+        let terms = step_loss(&replica, piece.to_device(device), matching, loss)?;
+        pieces.push((replica, terms, share, device.clone()));
     }
     let grads = pieces
         .iter()
-        .map(|(replica, loss, share, device)| {
-            (GradientsParams::from_grads(loss.total.clone().mul_scalar(*share).backward(), replica), device.clone())
+        .map(|(replica, terms, share, device)| {
+            (GradientsParams::from_grads(terms.total.clone().mul_scalar(*share).backward(), replica), device.clone())
         })
         .collect();
-    let mut figures = StepFigures::default();
-    for (_, loss, share, _) in &pieces {
-        figures.loss += share * read_scalar(OP, loss.total.clone())?;
-        figures.chamfer += share * read_scalar(OP, loss.chamfer.clone())?;
-        if let Some(emd) = &loss.emd {
+    let mut figures = DeformFigures::default();
+    for (_, terms, share, _) in &pieces {
+        figures.loss += share * read_scalar(OP, terms.total.clone())?;
+        figures.chamfer += share * read_scalar(OP, terms.chamfer.clone())?;
+        if let Some(emd) = &terms.emd {
             *figures.emd.get_or_insert(0.0) += share * read_scalar(OP, emd.clone())?;
         }
-        figures.l1 += share * read_scalar(OP, loss.regularization.l1.clone())?;
-        figures.smoothness += share * read_scalar(OP, loss.regularization.smoothness.clone())?;
+        if let Some(r) = &terms.regularization {
+            figures.l1 += share * read_scalar(OP, r.l1.clone())?;
+            figures.smoothness += share * read_scalar(OP, r.smoothness.clone())?;
+        }
     }
-    Ok((grads, figures))
+    Ok(StepOutcome { grads, figures })
+}
+
+/// DeformNet's part of a run: its batches, loss and validation.
+struct DeformTask<'a> {
+    data: &'a TrainData,
+    config: &'a DeformTrainConfig,
+    loss: DeformationLoss,
+    /// The autodiff replicas' devices; the first holds the model between steps.
+    devices: Vec<Device>,
+    loader: ShapeViewLoader,
+    per_epoch: u64,
+    /// The batches of the current epoch and the step the next of them serves.
+    batches: Option<(u64, EpochBatches)>,
+}
+
+impl<'a> DeformTask<'a> {
+    fn new(data: &'a TrainData, config: &'a DeformTrainConfig, devices: &[Device]) -> Result<Self> {
+        config.validate()?;
+        if devices.is_empty() {
+            return Err(Error::InvalidArgument("train_deformnet needs at least one device".into()));
+        }
+        let b = config.batch_size;
+        if devices.len() > b {
+            let n = devices.len();
+            return Err(Error::InvalidArgument(format!("a batch of {b} cannot be split over {n} devices")));
+        }
+        if config.loss == PointLoss::EmdCorrespondence && data.correspondences.is_none() {
+            return Err(Error::InvalidArgument(
+                "the EMD loss needs a correspondence store (TrainData::correspondences)".into(),
+            ));
+        }
+        let loader_config =
+            LoaderConfig { batch_size: b, shuffle: true, seed: config.seed, drop_last: true, prefetch: 2 };
+        let loader = ShapeViewLoader::new(Arc::clone(&data.train), loader_config)?;
+        let per_epoch = loader.num_batches() as u64;
+        if per_epoch == 0 {
+            let n = data.train.len();
+            return Err(Error::InvalidArgument(format!("{n} training shapes do not fill one batch of {b}")));
+        }
+        let devices = devices.iter().map(crate::backend::with_autodiff).collect();
+        Ok(DeformTask { data, config, loss: config.training_loss()?, devices, loader, per_epoch, batches: None })
+    }
+
+    /// The batch of the 0-based `step`: the epoch's order from the seeds, continued from the
+    /// running epoch when it serves that step.
+    fn batch(&mut self, step: u64) -> Result<ShapeViewBatch> {
+        let (epoch, first) = (step / self.per_epoch, step % self.per_epoch);
+        let (next, batches) = match &mut self.batches {
+            Some((next, batches)) if *next == step && first != 0 => (next, batches),
+            slot => {
+                let (next, batches) =
+                    slot.insert((step, self.loader.epoch_from(epoch, first as usize, &self.devices[0])));
+                (next, batches)
+            }
+        };
+        *next += 1;
+        batches.next().unwrap_or_else(|| Err(Error::InvalidArgument(format!("epoch {epoch} ended before step {step}"))))
+    }
+}
+
+impl TrainTask for DeformTask<'_> {
+    type Model = DeformNet;
+    type Config = DeformTrainConfig;
+    type Figures = DeformFigures;
+    type Validation = Validation;
+
+    fn config(&self) -> &DeformTrainConfig {
+        self.config
+    }
+
+    fn policy(&self) -> RunPolicy {
+        self.config.policy()
+    }
+
+    fn device(&self) -> &Device {
+        &self.devices[0]
+    }
+
+    fn init_model(&self, device: &Device) -> Result<DeformNet> {
+        self.config.model.init(device)
+    }
+
+    fn optimizer(&self) -> ModuleOptimizer {
+        self.config.optimizer()
+    }
+
+    fn schedule(&self) -> Result<Schedule> {
+        Ok(Schedule::Scheduler(self.config.scheduler()?))
+    }
+
+    fn data_position(&self, step: u64) -> u64 {
+        step * self.config.batch_size as u64
+    }
+
+    fn step(&mut self, model: &DeformNet, step: u64, progress: &dyn Progress) -> Result<StepOutcome<DeformFigures>> {
+        let batch = self.batch(step)?;
+        data_parallel_step(model, batch, &self.devices, self.data.correspondences.as_ref(), &self.loss, progress)
+    }
+
+    fn validate(&mut self, model: &DeformNet, _step: u64) -> Result<Option<Validation>> {
+        let Some(v) = &self.data.validation else { return Ok(None) };
+        let plain = self.devices[0].clone().inner();
+        validate(&model.valid(), v, self.config.batch_size, &plain).map(Some)
+    }
 }
 
 /// Trains (or continues) the run in `run` up to `total_steps` steps, or less as `session` says,
-/// and leaves a checkpoint at the last step it made.
+/// and leaves a checkpoint at the last step it made (the rules of [`drive`]).
 ///
 /// With several `devices`, each step is data-parallel: the batch is split evenly, a replica of
 /// the model on each device computes its piece's gradients, and burn-optim's `step_multi` sums
@@ -313,14 +423,10 @@ fn data_parallel_step(
 /// between steps and is the one validation and checkpoints use.
 ///
 /// Deterministic: the batch of step `s` depends only on the seeds and `s`, so a run resumed from
-/// a checkpoint computes the same steps as one that never stopped. A step whose loss is not
-/// finite is skipped with a warning (its batch still counts as consumed); `max_bad_steps` in a
-/// row stop the run with an error, leaving the last good checkpoint.
+/// a checkpoint computes the same steps as one that never stopped.
 ///
 /// # Errors
-/// A fresh start in a folder that has checkpoints, a resume with another config (naming the
-/// fields that differ) or without a usable checkpoint, data that fails to load, and the run
-/// diverging.
+/// Those of [`drive`], an invalid config, and data that fails to load.
 pub fn train_deformnet(
     data: &TrainData,
     config: &DeformTrainConfig,
@@ -330,196 +436,8 @@ pub fn train_deformnet(
     devices: &[Device],
     progress: &dyn Progress,
 ) -> Result<TrainReport> {
-    config.validate()?;
-    if devices.is_empty() {
-        return Err(Error::InvalidArgument("train_deformnet needs at least one device".into()));
-    }
-    if devices.len() > config.batch_size {
-        return Err(Error::InvalidArgument(format!(
-            "a batch of {} cannot be split over {} devices",
-            config.batch_size,
-            devices.len()
-        )));
-    }
-    let replica_devices: Vec<Device> = devices.iter().map(crate::backend::with_autodiff).collect();
-    let correspondences = match (config.loss, &data.correspondences) {
-        (PointLoss::EmdCorrespondence, None) => {
-            return Err(Error::InvalidArgument(
-                "the EMD loss needs a correspondence store (TrainData::correspondences)".into(),
-            ));
-        }
-        (PointLoss::EmdCorrespondence, Some(store)) => Some(store),
-        (PointLoss::Chamfer, _) => None,
-    };
-    let ad = replica_devices[0].clone();
-    let plain = ad.clone().inner();
-    let store = CheckpointStore::new(run, config.keep_last)?;
-    let has_checkpoints = !store.steps()?.is_empty();
-    if session.start == Start::Fresh && has_checkpoints {
-        return Err(Error::InvalidArgument(format!(
-            "{} already holds a training run; resume it or choose another folder",
-            run.display()
-        )));
-    }
-    std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
-    record_config(run, config)?;
-
-    let model = crate::backend::init_seeded(&ad, config.seed, || config.model.init(&ad))?;
-    let fresh = (model, config.optimizer(), config.scheduler()?);
-    let (mut model, mut optimizer, mut scheduler, mut state) = match session.start {
-        Start::Fresh => {
-            let rng = ChaCha8Rng::seed_from_u64(config.seed);
-            let state = LoopState { step: 0, rng: RngState::capture(&rng), data_position: 0, best: None };
-            (fresh.0, fresh.1, fresh.2, state)
-        }
-        Start::Resume => {
-            let r = store.load_latest(fresh.0, fresh.1, Some(fresh.2), progress)?.ok_or_else(|| {
-                Error::InvalidArgument(format!("{} has no checkpoint to resume from", store.dir().display()))
-            })?;
-            let scheduler = r.scheduler.ok_or_else(|| Error::InvalidArgument("no schedule restored".into()))?;
-            (r.model, r.optimizer, scheduler, r.state)
-        }
-    };
-    let metrics = MetricsLog::open(run, state.step)?;
-
-    let b = config.batch_size;
-    let loader_config = LoaderConfig { batch_size: b, shuffle: true, seed: config.seed, drop_last: true, prefetch: 2 };
-    let loader = ShapeViewLoader::new(Arc::clone(&data.train), loader_config)?;
-    let per_epoch = loader.num_batches() as u64;
-    if per_epoch == 0 {
-        return Err(Error::InvalidArgument(format!(
-            "{} training shapes do not fill one batch of {b}",
-            data.train.len()
-        )));
-    }
-
-    let started = Instant::now();
-    let end = session.max_steps.map_or(total_steps, |m| total_steps.min(state.step + m as u64));
-    let mut report =
-        TrainReport { step: state.step, skipped_steps: 0, seconds: 0.0, last_validation: None, best: state.best };
-    progress.start("train", end.saturating_sub(state.step));
-    let mut window = Window::default();
-    let mut bad_in_a_row = 0;
-    let mut last_saved = state.step;
-    'epochs: while state.step < end {
-        let (epoch, first) = (state.step / per_epoch, (state.step % per_epoch) as usize);
-        for batch in loader.epoch_from(epoch, first, &ad) {
-            let batch = batch?;
-            let lr = scheduler.step();
-            let rate = lr.base();
-            let (grads, figures) =
-                data_parallel_step(&model, batch, &replica_devices, correspondences, config, progress)?;
-            let value = figures.loss;
-            state.step += 1;
-            state.data_position = state.step * b as u64;
-            if value.is_finite() {
-                bad_in_a_row = 0;
-                window.add(&figures);
-                // step_multi updates each parameter on the device that summed its gradients;
-                // the model comes back to the first device for validation and checkpoints.
-                model = optimizer.step_multi(lr, model, MultiGradientsParams { grads }).fork(&ad);
-            } else {
-                bad_in_a_row += 1;
-                report.skipped_steps += 1;
-                progress.warn(&format!("step {}: the loss is {value}; the batch is skipped", state.step));
-                if bad_in_a_row >= config.max_bad_steps {
-                    progress.finish();
-                    return Err(Error::InvalidArgument(format!(
-                        "training diverged: {bad_in_a_row} steps in a row with a non-finite loss (up to step {}); \
-                         the last good checkpoint is kept in {} (try a lower learning rate)",
-                        state.step,
-                        store.dir().display()
-                    )));
-                }
-            }
-            progress.advance(1);
-            let done = state.step >= end || session.max_seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s);
-            if state.step % config.log_every.max(1) as u64 == 0 || done {
-                if let Some(r) = window.take(state.step, rate) {
-                    progress.status(&format!("loss {:.5} (chamfer {:.5}) lr {rate:.1e}", r.loss, r.chamfer));
-                    metrics.append(&r)?;
-                }
-            }
-            let validate_now = config.validate_every > 0 && state.step % config.validate_every as u64 == 0;
-            if let Some(v) = data.validation.as_ref().filter(|_| validate_now || (done && state.step >= total_steps)) {
-                let result = validate(&model.valid(), v, b, &plain)?;
-                metrics.append(&result.record(state.step))?;
-                progress.status(&format!(
-                    "validation chamfer {:.5} vs template {:.5} ({:.3}x)",
-                    result.chamfer, result.template_chamfer, result.ratio
-                ));
-                if state.best.is_none_or(|best| result.chamfer < best.value) {
-                    state.best = Some(BestMetric { step: state.step, value: result.chamfer });
-                }
-                report.last_validation = Some(result);
-            }
-            // Every validated step is saved too, so that the best one has a checkpoint.
-            let checkpoint_now = (config.checkpoint_every > 0 && state.step % config.checkpoint_every as u64 == 0)
-                || (validate_now && data.validation.is_some());
-            if checkpoint_now || done {
-                store.save(&model, &optimizer, Some(&scheduler), &state)?;
-                last_saved = state.step;
-            }
-            if done {
-                break 'epochs;
-            }
-        }
-    }
-    if last_saved != state.step {
-        store.save(&model, &optimizer, Some(&scheduler), &state)?;
-    }
-    progress.finish();
-    report.step = state.step;
-    report.best = state.best;
-    report.seconds = started.elapsed().as_secs_f64();
-    Ok(report)
-}
-
-/// Running sums of the training figures between two log records.
-#[derive(Default)]
-struct Window {
-    steps: usize,
-    loss: f64,
-    chamfer: f64,
-    emd: Option<f64>,
-    l1: f64,
-    smoothness: f64,
-    since: Option<Instant>,
-}
-
-impl Window {
-    fn add(&mut self, figures: &StepFigures) {
-        self.since.get_or_insert_with(Instant::now);
-        self.steps += 1;
-        self.loss += figures.loss;
-        self.chamfer += figures.chamfer;
-        if let Some(emd) = figures.emd {
-            *self.emd.get_or_insert(0.0) += emd;
-        }
-        self.l1 += figures.l1;
-        self.smoothness += figures.smoothness;
-    }
-
-    fn take(&mut self, step: u64, lr: f64) -> Option<TrainRecord> {
-        if self.steps == 0 {
-            return None;
-        }
-        let n = self.steps as f64;
-        let elapsed = self.since.map_or(0.0, |t| t.elapsed().as_secs_f64());
-        let r = TrainRecord {
-            step,
-            kind: "train",
-            loss: self.loss / n,
-            chamfer: self.chamfer / n,
-            emd: self.emd.map(|e| e / n),
-            l1: self.l1 / n,
-            smoothness: self.smoothness / n,
-            learning_rate: lr,
-            steps_per_second: if elapsed > 0.0 { n / elapsed } else { 0.0 },
-        };
-        *self = Window::default();
-        Some(r)
-    }
+    let mut task = DeformTask::new(data, config, devices)?;
+    drive(&mut task, total_steps, run, session, progress)
 }
 
 /// The [`DeformTrainConfig`] a run was started with (its `config.json`), validated.
@@ -542,8 +460,10 @@ pub fn load_trained(run: &Path, step: Option<u64>, device: &Device) -> Result<(D
         Some(s) => s,
         None => {
             let best = store.best_step()?;
-            best.or(steps.last().copied())
-                .ok_or_else(|| Error::InvalidArgument(format!("{} holds no checkpoint", store.dir().display())))?
+            best.or(steps.last().copied()).ok_or_else(|| Error::Checkpoint {
+                path: store.dir().to_path_buf(),
+                problem: CheckpointProblem::Missing,
+            })?
         }
     };
     let model = store.load_model(chosen, config.model.init(device)?)?;

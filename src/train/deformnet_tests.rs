@@ -11,6 +11,7 @@ use crate::model::inception::InceptionTrunkConfig;
 use crate::ops::host::read_vec;
 use crate::progress::NoProgress;
 use crate::testing::copy_dir;
+use crate::train::Start;
 
 /// A network small enough to train in a test.
 fn tiny() -> DeformNetConfig {
@@ -169,14 +170,15 @@ fn overfitting_one_batch_lowers_the_chamfer_below_a_quarter() {
     let mut optimizer = c.optimizer();
     let mut curve = Vec::new();
     for step in 0..200 {
-        let loss = step_loss(&model, batch.clone(), None, &c).unwrap();
+        let loss = step_loss(&model, batch.clone(), None, &c.training_loss().unwrap()).unwrap();
         if step % 50 == 0 {
             curve.push(read_scalar("test", loss.chamfer.clone()).unwrap());
         }
         let grads = GradientsParams::from_grads(loss.total.backward(), &model);
         model = optimizer.step(c.learning_rate, model, grads);
     }
-    let end = read_scalar("test", step_loss(&model, batch, None, &c).unwrap().chamfer).unwrap();
+    let end =
+        read_scalar("test", step_loss(&model, batch, None, &c.training_loss().unwrap()).unwrap().chamfer).unwrap();
     assert!(end < 0.25 * curve[0], "chamfer every 50 steps {curve:?}, then {end}");
 }
 
@@ -291,4 +293,35 @@ fn a_diverging_run_skips_then_stops_and_keeps_its_checkpoint() {
     let steps = CheckpointStore::new(run.path(), c.keep_last).unwrap().steps().unwrap();
     let last = *steps.last().expect("the steps before the divergence were saved");
     assert!(load_trained(run.path(), Some(last), &device).is_ok());
+}
+
+/// The loader builds each batch's items in parallel on rayon's pool and a prefetch thread: its
+/// batches equal those of the same items loaded one at a time on this thread, for every epoch.
+#[test]
+fn parallel_loading_gives_the_batches_of_one_thread() {
+    use crate::data::batch::{Batcher, LoaderConfig, ShapeViewBatcher, ShapeViewLoader};
+    let f = fixture();
+    let device = Device::flex();
+    let config = LoaderConfig { batch_size: 2, shuffle: true, seed: 9, drop_last: true, prefetch: 2 };
+    let loader = ShapeViewLoader::new(Arc::clone(&f.data.train), config).unwrap();
+    let values = |t: Tensor<4>| t.try_into_vec_as::<f32>().unwrap();
+    let points = |t: Tensor<3>| t.try_into_vec_as::<f32>().unwrap();
+    for epoch in [0, 1] {
+        let order = loader.order(epoch);
+        let mut batches = 0;
+        for (batch, chunk) in loader.epoch(epoch, &device).zip(order.chunks(2)) {
+            let batch = batch.unwrap();
+            let items = chunk.iter().map(|&i| f.data.train.get(i, epoch).unwrap()).collect();
+            let naive = ShapeViewBatcher.batch(items, &device).unwrap();
+            assert_eq!(
+                (&batch.targets, &batch.templates, &batch.views),
+                (&naive.targets, &naive.templates, &naive.views)
+            );
+            assert_eq!(values(batch.images), values(naive.images));
+            assert_eq!(points(batch.target_points), points(naive.target_points));
+            assert_eq!(points(batch.template_points), points(naive.template_points));
+            batches += 1;
+        }
+        assert_eq!(batches, loader.num_batches());
+    }
 }

@@ -1,17 +1,17 @@
 //! Training the retrieval embedding: batches of P shapes x K augmented views, a metric loss,
-//! Adam with a cosine schedule, periodic recall on held-out views, atomic checkpoints and
-//! exact resume (every step's randomness derives from `(seed, step)`).
+//! Adam with a cosine schedule, periodic recall on held-out views, on the shared [`drive`] loop
+//! (every step's randomness derives from `(seed, step)`, so resume is exact).
 //!
-//! A run folder holds `checkpoints/` (a [`CheckpointStore`]: weights and optimizer of one step
-//! in one folder renamed into place, what `--resume` reads), `embedding.json` and
-//! `embedding.bpk` (the newest network, what [`Embedder::load`] reads) and `train_state.json`
-//! (the config and the recall curve, written last). Runs written before `checkpoints/` existed
-//! resume from their top-level `embedding.bpk` and `optimizer.bpk`.
+//! A run folder holds what every run holds (`config.json`, `metrics.jsonl`, `checkpoints/`),
+//! and beside it `embedding.json` and `embedding.bpk` (the newest network, what
+//! [`Embedder::load`] reads) and `train_state.json` (the config and the recall curve, written
+//! last). Runs written before `checkpoints/` existed resume from their top-level
+//! `embedding.bpk` and `optimizer.bpk`.
 
 use std::path::Path;
 
-use burn::nn::loss::CrossEntropyLossConfig;
-use burn::optim::{AdamConfig, GradientsParams};
+use burn::nn::loss::{CrossEntropyLoss, CrossEntropyLossConfig};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
 use burn::prelude::*;
 use rand::seq::index::sample;
 use rand::{Rng, SeedableRng};
@@ -19,6 +19,8 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::LoopState;
+use super::driver::{RunPolicy, Schedule, StepFigures, StepOutcome, TrainTask, ValidationFigures, drive};
 use crate::data::batch::preprocess_rgba;
 use crate::data::{ShapeKey, derive_seed};
 use crate::model::embedding::{EmbeddingNet, EmbeddingNetConfig};
@@ -28,7 +30,6 @@ use crate::retrieval::{Embedder, MetricLoss, ViewSet, image_config, split_view_r
 use crate::{Error, Result};
 
 pub use super::session::{Session, Start};
-use super::{CheckpointStore, LoopState, RngState};
 
 pub const TRAIN_STATE_FILE: &str = "train_state.json";
 /// The optimizer of runs written before `checkpoints/` existed.
@@ -60,6 +61,14 @@ pub struct RetrievalTrainConfig {
     /// saved before it existed read 0).
     #[serde(default)]
     pub category_weight: f64,
+    /// Consecutive steps with a non-finite loss that stop the run (runs saved before it existed
+    /// read 5).
+    #[serde(default = "default_max_bad_steps")]
+    pub max_bad_steps: usize,
+}
+
+fn default_max_bad_steps() -> usize {
+    5
 }
 
 impl RetrievalTrainConfig {
@@ -76,6 +85,7 @@ impl RetrievalTrainConfig {
             eval_every: 200,
             checkpoint_every: 500,
             category_weight: 0.0,
+            max_bad_steps: default_max_bad_steps(),
         }
     }
 
@@ -107,13 +117,16 @@ impl RetrievalTrainConfig {
                 )));
             }
         }
+        if self.max_bad_steps == 0 {
+            return Err(Error::InvalidArgument("max_bad_steps must be at least 1".into()));
+        }
         if !(self.learning_rate > 0.0 && self.learning_rate.is_finite()) {
             return Err(Error::InvalidArgument(format!("learning rate must be positive, got {}", self.learning_rate)));
         }
         Ok(())
     }
 
-    fn rate_at(&self, step: usize) -> f64 {
+    fn rate_at(&self, step: u64) -> f64 {
         let t = step as f64 / self.steps.max(1) as f64;
         self.learning_rate * 0.5 * (1.0 + (std::f64::consts::PI * t).cos())
     }
@@ -133,99 +146,78 @@ pub struct TrainState {
     pub config: RetrievalTrainConfig,
     /// Steps done.
     pub step: usize,
-    /// Mean loss of the last steps before the checkpoint.
-    pub recent_loss: f32,
+    /// Mean loss of the last steps before the checkpoint; `None` before the first step of a
+    /// call (JSON has no NaN: it would be written as `null`).
+    #[serde(default)]
+    pub recent_loss: Option<f32>,
     pub recalls: Vec<RecallPoint>,
 }
 
-/// Trains (or continues training) in `run` and returns the state at the end of this call. `heldout` views
-/// give the periodic recall (see [`split_view_recall`]); `None` skips it.
-pub fn train_retrieval(
-    train: &ViewSet,
-    heldout: Option<&ViewSet>,
-    config: &RetrievalTrainConfig,
-    run: &Path,
-    session: Session,
-    device: &Device,
-    progress: &dyn Progress,
-) -> Result<TrainState> {
-    let state_path = run.join(TRAIN_STATE_FILE);
-    let ad = crate::backend::with_autodiff(device);
-    let (mut state, mut net, mut optim) = match session.start {
-        Start::Fresh => {
-            if state_path.exists() || !CheckpointStore::new(run, KEEP_CHECKPOINTS)?.steps()?.is_empty() {
-                return Err(Error::InvalidArgument(format!(
-                    "{} already holds a training run; resume it or choose another folder",
-                    run.display()
-                )));
-            }
-            config.validate(train)?;
-            std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
-            let net = crate::backend::init_seeded(&ad, config.seed, || config.net.init(&ad));
-            let state = TrainState { config: config.clone(), step: 0, recent_loss: f32::NAN, recalls: Vec::new() };
-            (state, net, AdamConfig::new().init())
-        }
-        Start::Resume => {
-            let mut state = read_state(&state_path)?;
-            if state.config.net != config.net {
-                return Err(Error::format(&state_path, "the run was trained with another network config"));
-            }
-            state.config.steps = config.steps;
-            state.config.validate(train)?;
-            let store = CheckpointStore::new(run, KEEP_CHECKPOINTS)?;
-            let fresh = state.config.net.init(&ad);
-            if let Some(r) = store.load_latest(fresh, AdamConfig::new().init(), None, progress)? {
-                // The checkpoint decides where the run stands; the report may be older (a stop
-                // between the writes) or name a checkpoint that was unusable: then the run's
-                // network and report are rewritten to match the checkpoint.
-                let reported = state.step;
-                state.step = r.state.step as usize;
-                state.recalls.retain(|p| p.step <= state.step);
-                if reported != state.step {
-                    progress.warn(&format!(
-                        "{} says step {reported}, the newest usable checkpoint is step {}: continuing from it",
-                        state_path.display(),
-                        state.step
-                    ));
-                    // Only the files that lag: re-saving the checkpoint itself would first
-                    // remove the one usable folder.
-                    write_outputs(&r.model, &state, run)?;
-                }
-                (state, r.model, r.optimizer)
-            } else {
-                let weights = run.join(crate::retrieval::EMBEDDING_WEIGHTS_FILE);
-                let net = state
-                    .config
-                    .net
-                    .init(&ad)
-                    .try_load_file(&weights)
-                    .map_err(|e| Error::format(&weights, format!("cannot load: {e}")))?;
-                let optim_path = run.join(OPTIMIZER_FILE);
-                let optim = AdamConfig::new()
-                    .init()
-                    .load(&optim_path)
-                    .map_err(|e| Error::format(&optim_path, format!("cannot load: {e}")))?;
-                (state, net, optim)
-            }
-        }
-    };
-    let config = state.config.clone();
-    let plain = ad.clone().inner();
-    let image = image_config(&config.net);
-    let size = config.net.input_size();
-    let batch = config.shapes_per_batch * config.views_per_shape;
-    let mut recent: Vec<f32> = Vec::new();
-    let cross_entropy = CrossEntropyLossConfig::new().init(&ad);
+/// Consecutive steps between two `train` records of `metrics.jsonl`.
+const LOG_EVERY: usize = 25;
+/// The recent losses averaged into [`TrainState::recent_loss`].
+const RECENT_LOSSES: usize = 50;
 
-    let started = std::time::Instant::now();
-    let first_step = state.step;
-    let end = session.max_steps.map_or(config.steps, |m| config.steps.min(first_step + m));
-    progress.start("train", (end.saturating_sub(state.step)) as u64);
-    while state.step < end {
-        let step = state.step;
-        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(&[config.seed, step as u64, 0x7e7a]));
+/// The figures of one step (and the means of a `train` record).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct RetrievalFigures {
+    pub loss: f64,
+}
+
+impl StepFigures for RetrievalFigures {
+    fn loss(&self) -> f64 {
+        self.loss
+    }
+
+    fn accumulate(&mut self, other: &Self) {
+        self.loss += other.loss;
+    }
+
+    fn divide(&mut self, n: f64) {
+        self.loss /= n;
+    }
+
+    fn status(&self) -> String {
+        format!("loss {:.4}", self.loss)
+    }
+}
+
+/// Recall of the held-out views (see [`split_view_recall`]), one validation pass.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Recall {
+    pub recall_at_1: f32,
+    pub recall_at_5: f32,
+}
+
+impl ValidationFigures for Recall {
+    fn figure(&self) -> f64 {
+        1.0 - self.recall_at_1 as f64
+    }
+
+    fn status(&self) -> String {
+        format!("recall@1 {:.3}", self.recall_at_1)
+    }
+}
+
+/// The embedding's part of a run: its batches, loss, recall and the files beside the checkpoints.
+struct RetrievalTask<'a> {
+    train: &'a ViewSet,
+    heldout: Option<&'a ViewSet>,
+    state: TrainState,
+    recent: Vec<f32>,
+    device: Device,
+    cross_entropy: CrossEntropyLoss,
+}
+
+impl RetrievalTask<'_> {
+    /// The inputs and labels of the 0-based `step`: P shapes x K views, each augmented with a
+    /// seed of its own.
+    fn batch(&self, step: u64) -> (Tensor<4>, Vec<usize>, Vec<i64>) {
+        let config = &self.state.config;
+        let train = self.train;
+        let mut rng = ChaCha8Rng::seed_from_u64(derive_seed(&[config.seed, step, 0x7e7a]));
         let shapes = sample(&mut rng, train.len(), config.shapes_per_batch).into_vec();
-        let mut jobs = Vec::with_capacity(batch);
+        let mut jobs = Vec::with_capacity(config.shapes_per_batch * config.views_per_shape);
         for (label, &s) in shapes.iter().enumerate() {
             let n = train.views(s).len();
             let k = config.views_per_shape;
@@ -239,59 +231,184 @@ pub fn train_retrieval(
                 jobs.push((label, s, v, rng.random::<u64>()));
             }
         }
-        let inputs: Vec<(usize, Vec<f32>)> = jobs
+        let image = image_config(&config.net);
+        let flat: Vec<f32> = jobs
             .par_iter()
-            .map(|&(label, s, v, seed)| {
+            .flat_map_iter(|&(_, s, v, seed)| {
                 let im = augment(&train.views(s)[v], &config.augment, &mut ChaCha8Rng::seed_from_u64(seed));
-                (label, preprocess_rgba(&im, &image))
+                preprocess_rgba(&im, &image)
             })
             .collect();
-        let labels: Vec<usize> = inputs.iter().map(|(l, _)| *l).collect();
-        let flat: Vec<f32> = inputs.into_iter().flat_map(|(_, x)| x).collect();
-        let x = Tensor::<4>::from_data(TensorData::new(flat, [batch, 3, size, size]), &ad);
+        let size = config.net.input_size();
+        let x = Tensor::<4>::from_data(TensorData::new(flat, [jobs.len(), 3, size, size]), &self.device);
+        let labels = jobs.iter().map(|&(label, ..)| label).collect();
+        let categories = jobs.iter().map(|&(_, s, ..)| train.shapes()[s].category.index() as i64).collect();
+        (x, labels, categories)
+    }
+}
+
+impl TrainTask for RetrievalTask<'_> {
+    type Model = EmbeddingNet;
+    type Config = RetrievalTrainConfig;
+    type Figures = RetrievalFigures;
+    type Validation = Recall;
+    const RESUME_MAY_CHANGE: &'static [&'static str] = &["steps"];
+
+    fn config(&self) -> &RetrievalTrainConfig {
+        &self.state.config
+    }
+
+    fn policy(&self) -> RunPolicy {
+        let c = &self.state.config;
+        RunPolicy {
+            seed: c.seed,
+            log_every: LOG_EVERY,
+            validate_every: c.eval_every,
+            checkpoint_every: c.checkpoint_every,
+            keep_last: KEEP_CHECKPOINTS,
+            max_bad_steps: c.max_bad_steps,
+        }
+    }
+
+    fn device(&self) -> &Device {
+        &self.device
+    }
+
+    fn init_model(&self, device: &Device) -> Result<EmbeddingNet> {
+        Ok(self.state.config.net.init(device))
+    }
+
+    fn optimizer(&self) -> ModuleOptimizer {
+        AdamConfig::new().init()
+    }
+
+    fn schedule(&self) -> Result<Schedule> {
+        let config = self.state.config.clone();
+        Ok(Schedule::OfStep(Box::new(move |step| config.rate_at(step))))
+    }
+
+    fn step(&mut self, net: &EmbeddingNet, step: u64, _: &dyn Progress) -> Result<StepOutcome<RetrievalFigures>> {
+        let (x, labels, categories) = self.batch(step);
+        let config = &self.state.config;
         let embeddings = net.forward(x);
         let mut loss = config.loss.forward(embeddings.clone(), &labels)?;
         if config.category_weight > 0.0
             && let Some(logits) = net.category_logits(embeddings)
         {
-            let categories: Vec<i64> =
-                jobs.iter().map(|&(_, s, _, _)| train.shapes()[s].category.index() as i64).collect();
-            let targets = Tensor::<1, Int>::from_data(TensorData::new(categories, [batch]), &ad);
-            let ce = cross_entropy.forward(logits, targets);
-            loss = loss + ce.mul_scalar(config.category_weight);
+            let n = categories.len();
+            let targets = Tensor::<1, Int>::from_data(TensorData::new(categories, [n]), &self.device);
+            loss = loss + self.cross_entropy.forward(logits, targets).mul_scalar(config.category_weight);
         }
         let value = loss.clone().into_scalar::<f32>();
-        if !value.is_finite() {
-            return Err(Error::InvalidArgument(format!("training diverged at step {step}: loss {value}")));
+        let grads = GradientsParams::from_grads(loss.backward(), net);
+        self.state.step = step as usize + 1;
+        if value.is_finite() {
+            self.recent.push(value);
+            if self.recent.len() > RECENT_LOSSES {
+                self.recent.remove(0);
+            }
+            self.state.recent_loss = Some(self.recent.iter().sum::<f32>() / self.recent.len() as f32);
         }
-        let grads = GradientsParams::from_grads(loss.backward(), &net);
-        net = optim.step(config.rate_at(step), net, grads);
-        state.step += 1;
-        recent.push(value);
-        if recent.len() > 50 {
-            recent.remove(0);
-        }
-        state.recent_loss = recent.iter().sum::<f32>() / recent.len() as f32;
-        progress.advance(1);
-
-        let out_of_time = session.max_seconds.is_some_and(|t| started.elapsed().as_secs_f64() >= t);
-        let done = state.step == end || out_of_time;
-        if let Some(h) = heldout.filter(|_| done || (config.eval_every > 0 && state.step % config.eval_every == 0)) {
-            let embedder = Embedder::new(&net.valid(), config.net.clone(), &plain);
-            let r = heldout_recall(&embedder, h, &config.net)?;
-            state.recalls.push(RecallPoint { step: state.step, recall_at_1: r[0], recall_at_5: r[1] });
-        }
-        let last = state.recalls.last().map(|r| format!(" recall@1 {:.3}", r.recall_at_1)).unwrap_or_default();
-        progress.status(&format!("loss {:.4}{last}", state.recent_loss));
-        if done || (config.checkpoint_every > 0 && state.step % config.checkpoint_every == 0) {
-            checkpoint(&net, &optim, &state, run)?;
-        }
-        if out_of_time {
-            break;
-        }
+        Ok(StepOutcome { grads: vec![(grads, self.device.clone())], figures: RetrievalFigures { loss: value as f64 } })
     }
-    progress.finish();
-    Ok(state)
+
+    fn validate(&mut self, net: &EmbeddingNet, step: u64) -> Result<Option<Recall>> {
+        let Some(heldout) = self.heldout else { return Ok(None) };
+        let plain = self.device.clone().inner();
+        let embedder = Embedder::new(&net.valid(), self.state.config.net.clone(), &plain);
+        let [recall_at_1, recall_at_5] = heldout_recall(&embedder, heldout, &self.state.config.net)?;
+        self.state.recalls.push(RecallPoint { step: step as usize, recall_at_1, recall_at_5 });
+        Ok(Some(Recall { recall_at_1, recall_at_5 }))
+    }
+
+    fn holds_legacy_run(&self, run: &Path) -> bool {
+        run.join(TRAIN_STATE_FILE).exists()
+    }
+
+    fn restore_legacy(
+        &self,
+        run: &Path,
+        net: EmbeddingNet,
+        optimizer: ModuleOptimizer,
+    ) -> Result<Option<(EmbeddingNet, ModuleOptimizer, u64)>> {
+        let weights = run.join(crate::retrieval::EMBEDDING_WEIGHTS_FILE);
+        let optim_path = run.join(OPTIMIZER_FILE);
+        if !weights.is_file() || !optim_path.is_file() {
+            return Ok(None);
+        }
+        let net = net.try_load_file(&weights).map_err(|e| Error::format(&weights, format!("cannot load: {e}")))?;
+        let optimizer =
+            optimizer.load(&optim_path).map_err(|e| Error::format(&optim_path, format!("cannot load: {e}")))?;
+        Ok(Some((net, optimizer, self.state.step as u64)))
+    }
+
+    /// The checkpoint decides where the run stands; the report may be older (a stop between the
+    /// writes) or name a checkpoint that was unusable: then the run's network and report are
+    /// rewritten to match the checkpoint (only the files that lag: re-saving the checkpoint
+    /// itself would first remove the one usable folder).
+    fn resumed(&mut self, run: &Path, net: &EmbeddingNet, step: u64, progress: &dyn Progress) -> Result<()> {
+        let reported = self.state.step;
+        self.state.step = step as usize;
+        self.state.recalls.retain(|p| p.step as u64 <= step);
+        if reported as u64 != step {
+            progress.warn(&format!(
+                "{} says step {reported}, the newest usable checkpoint is step {step}: continuing from it",
+                run.join(TRAIN_STATE_FILE).display()
+            ));
+            write_outputs(net, &self.state, run)?;
+        }
+        Ok(())
+    }
+
+    fn checkpointed(&mut self, run: &Path, net: &EmbeddingNet, state: &LoopState) -> Result<()> {
+        self.state.step = state.step as usize;
+        write_outputs(net, &self.state, run)
+    }
+}
+
+/// Trains (or continues training) in `run` and returns the state at the end of this call, on
+/// the rules of [`drive`]. `heldout` views give the periodic recall (see
+/// [`split_view_recall`]); `None` skips it. A resumed run takes its config from the run
+/// (`train_state.json`) with `config`'s step count.
+///
+/// # Errors
+/// Those of [`drive`], an invalid config, and a resume with another network config.
+pub fn train_retrieval(
+    train: &ViewSet,
+    heldout: Option<&ViewSet>,
+    config: &RetrievalTrainConfig,
+    run: &Path,
+    session: Session,
+    device: &Device,
+    progress: &dyn Progress,
+) -> Result<TrainState> {
+    let state = match session.start {
+        Start::Fresh => TrainState { config: config.clone(), step: 0, recent_loss: None, recalls: Vec::new() },
+        Start::Resume => {
+            let state_path = run.join(TRAIN_STATE_FILE);
+            // A run killed between its first checkpoint and its first report has no report yet:
+            // it resumes from the checkpoint, and the report is written from it.
+            let mut state = if state_path.is_file() {
+                read_state(&state_path)?
+            } else {
+                TrainState { config: read_run_config(run)?, step: 0, recent_loss: None, recalls: Vec::new() }
+            };
+            if state.config.net != config.net {
+                let problem =
+                    crate::CheckpointProblem::Foreign("the run was trained with another network config".into());
+                return Err(Error::Checkpoint { path: state_path, problem });
+            }
+            state.config.steps = config.steps;
+            state
+        }
+    };
+    state.config.validate(train)?;
+    let device = crate::backend::with_autodiff(device);
+    let cross_entropy = CrossEntropyLossConfig::new().init(&device);
+    let mut task = RetrievalTask { train, heldout, state, recent: Vec::new(), device, cross_entropy };
+    let total = task.state.config.steps as u64;
+    drive(&mut task, total, run, session, progress)?;
+    Ok(task.state)
 }
 
 /// Recall@1 and @5 of [`split_view_recall`] on clean (not augmented) views.
@@ -303,26 +420,21 @@ pub fn heldout_recall(embedder: &Embedder, views: &ViewSet, config: &EmbeddingNe
     Ok([r[0], r[1]])
 }
 
-/// The resumable checkpoint first (weights and optimizer of one step, renamed into place as
-/// one folder), then the run's current network for [`Embedder::load`], then the report.
-fn checkpoint(net: &EmbeddingNet, optim: &burn::optim::ModuleOptimizer, state: &TrainState, run: &Path) -> Result<()> {
-    // The loop draws its randomness from (seed, step): the generator recorded is not used.
-    let loop_state = LoopState {
-        step: state.step as u64,
-        rng: RngState::capture(&ChaCha8Rng::seed_from_u64(state.config.seed)),
-        data_position: 0,
-        best: None,
-    };
-    CheckpointStore::new(run, KEEP_CHECKPOINTS)?.save(net, optim, None, &loop_state)?;
-    write_outputs(net, state, run)
-}
-
 /// The run's current network (what [`Embedder::load`] reads) and its report.
 fn write_outputs(net: &EmbeddingNet, state: &TrainState, run: &Path) -> Result<()> {
     Embedder::save_net(net, &state.config.net, run)?;
-    let text = serde_json::to_string_pretty(state)
-        .map_err(|e| Error::InvalidArgument(format!("cannot serialize the training state: {e}")))?;
-    crate::io::write_atomic_bytes(run.join(TRAIN_STATE_FILE), text.as_bytes())
+    crate::io::write_json(run.join(TRAIN_STATE_FILE), state, "the training state")
+}
+
+/// The config of the retrieval run in `run`: its `config.json`, or for runs written before the
+/// shared driver, the config inside `train_state.json`.
+pub fn read_run_config(run: &Path) -> Result<RetrievalTrainConfig> {
+    let recorded = run.join(super::run_dir::CONFIG_FILE);
+    if recorded.is_file() {
+        crate::io::read_json(&recorded, "a retrieval training config")
+    } else {
+        Ok(read_state(&run.join(TRAIN_STATE_FILE))?.config)
+    }
 }
 
 pub fn read_state(path: &Path) -> Result<TrainState> {

@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 use serde_json::Value;
 
-use crate::{Error, Result};
+use crate::{CheckpointProblem, Error, Result};
 
 pub const CONFIG_FILE: &str = "config.json";
 pub const METRICS_FILE: &str = "metrics.jsonl";
@@ -18,30 +18,33 @@ pub const METRICS_FILE: &str = "metrics.jsonl";
 /// (`model.channels: [8, 16] vs [4, 8]`): its checkpoints would not load, or would train
 /// something else than asked.
 pub fn record_config<C: Serialize>(run_dir: &Path, config: &C) -> Result<()> {
+    record_config_allowing(run_dir, config, &[])
+}
+
+/// [`record_config`], where the top-level fields named in `may_change` may differ from the
+/// recorded ones: `config.json` is then rewritten with the requested values.
+///
+/// # Errors
+/// [`Error::Checkpoint`] with [`CheckpointProblem::Foreign`] naming every other differing field.
+pub fn record_config_allowing<C: Serialize>(run_dir: &Path, config: &C, may_change: &[&str]) -> Result<()> {
     let path = run_dir.join(CONFIG_FILE);
-    let wanted = serde_json::to_value(config)
-        .map_err(|e| Error::InvalidArgument(format!("cannot serialize the run configuration: {e}")))?;
+    let wanted = serde_json::to_value(config).map_err(|e| Error::serialization("the run configuration", e))?;
     match std::fs::read(&path) {
         Ok(bytes) => {
             let found: Value = serde_json::from_slice(&bytes)
                 .map_err(|e| Error::format(&path, format!("not a run configuration: {e}")))?;
             let mut diffs = Vec::new();
             differences("", &found, &wanted, &mut diffs);
-            if diffs.is_empty() {
-                Ok(())
-            } else {
-                Err(Error::format(
-                    &path,
-                    format!(
-                        "the run was started with another configuration (recorded vs requested): {}",
-                        diffs.join("; ")
-                    ),
-                ))
+            let (allowed, foreign): (Vec<String>, Vec<String>) =
+                diffs.into_iter().partition(|d| may_change.iter().any(|f| d.starts_with(&format!("{f}: "))));
+            if !foreign.is_empty() {
+                let problem = CheckpointProblem::Foreign(foreign.join("; "));
+                return Err(Error::Checkpoint { path, problem });
             }
+            if allowed.is_empty() { Ok(()) } else { crate::io::write_json(&path, &wanted, "the run configuration") }
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
-            let text = serde_json::to_vec_pretty(&wanted).expect("a JSON value serializes");
-            crate::io::write_atomic_bytes(&path, &text)
+            crate::io::write_json(&path, &wanted, "the run configuration")
         }
         Err(e) => Err(Error::io(&path, e)),
     }
@@ -111,8 +114,7 @@ impl MetricsLog {
 
     /// Appends one record (an object with a `step` field).
     pub fn append<R: Serialize>(&self, record: &R) -> Result<()> {
-        let line = serde_json::to_string(record)
-            .map_err(|e| Error::InvalidArgument(format!("cannot serialize a metrics record: {e}")))?;
+        let line = serde_json::to_string(record).map_err(|e| Error::serialization("a metrics record", e))?;
         let mut f = std::fs::OpenOptions::new()
             .append(true)
             .create(true)

@@ -37,21 +37,6 @@ pub struct Validation {
     pub per_category: Vec<CategoryValidation>,
 }
 
-#[derive(Serialize)]
-struct ValidationRecord<'a> {
-    step: u64,
-    kind: &'static str,
-    #[serde(flatten)]
-    validation: &'a Validation,
-}
-
-impl Validation {
-    /// The `metrics.jsonl` record of this pass at `step`.
-    pub fn record(&self, step: u64) -> impl Serialize + '_ {
-        ValidationRecord { step, kind: "validation", validation: self }
-    }
-}
-
 /// Runs `model` (without autodiff) over the items of `data` for epoch 0 (the dataset's fixed
 /// view and template draw of each target), in batches of `batch_size` on `device`.
 ///
