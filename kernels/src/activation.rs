@@ -21,8 +21,8 @@ pub fn leaky_relu_input_grad(x: &[f32], grad: &[f32], slope: f32) -> Vec<f32> {
 }
 
 /// One task's share. A function of its own, with the slope by value: inside the closure LLVM
-/// reloaded the slope through its captured reference after every store and left the loop scalar
-/// (6% of a training step).
+/// would reload the slope through its captured reference after every store and leave the loop
+/// scalar.
 #[inline(never)]
 fn scale_run(out: &mut [f32], x: &[f32], grad: &[f32], slope: f32) {
     let n = out.len();

@@ -2,11 +2,11 @@
 //!
 //! burn 0.22's autodiff has no LeakyReLU of its own: it records the default composition
 //! (`lower_elem`, `mul_scalar`, `mask_where`), whose backward is two masked selects, a scaled
-//! copy and a sum, single-threaded on flex. In the reference network's training step that was
-//! 7.5% of the time (`perf`). Here the activation is a backend extension: the forward is the
-//! backend's own `leaky_relu` (fused on flex), the backward one pass
-//! `grad * (x >= 0 ? 1 : slope)` (threaded on flex f32; burn's ops elsewhere). Same values and
-//! gradients as `burn::tensor::activation::leaky_relu`, including the gradient 1 at `x = 0`.
+//! copy and a sum, single-threaded on flex: several passes over every activation of the
+//! network. Here the activation is a backend extension: the forward is the backend's own
+//! `leaky_relu` (fused on flex), the backward one pass `grad * (x >= 0 ? 1 : slope)` (threaded
+//! on flex f32; burn's ops elsewhere). Same values and gradients as
+//! `burn::tensor::activation::leaky_relu`, including the gradient 1 at `x = 0`.
 
 // burn-ndarray is deprecated upstream; the project keeps it for numeric checks (the macro names it too).
 #![allow(deprecated)]

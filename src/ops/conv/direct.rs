@@ -23,7 +23,7 @@ use burn::backend::tensor::FloatTensor;
 use burn::backend::{Backend, Cube, Flex, TensorMetadata, backend_extension};
 use burn::tensor::TensorData;
 use burn::tensor::ops::{ConvOptions, ConvTransposeOptions};
-use deformnet_kernels::conv3d::{self as kernel, Geometry};
+use deformnet_kernels::conv::{self as kernel, Geometry};
 
 use super::{Layout, TO_CHANNELS_FIRST, TO_CHANNELS_LAST, channels_first_dims as dims_first, dims_in};
 

@@ -27,7 +27,7 @@ mod transpose3d;
 
 pub use conv2d::conv2d;
 pub use conv3d::conv3d;
-pub use deformnet_kernels::conv3d::Layout;
+pub use deformnet_kernels::conv::Layout;
 pub use transpose3d::conv_transpose3d;
 
 use burn::nn::conv::{Conv2d, Conv3d, ConvTranspose3d};
@@ -122,11 +122,9 @@ impl Conv3dFast for ConvTranspose3d {
 pub use transpose3d::TransposeGeometry;
 
 /// Above this many input x output channels a 2D layer stays on burn's op: flex's im2col + GEMM
-/// forward then beats the direct kernel by more than the backward gains. Measured on flex, batch
-/// 16, forward + backward, direct / burn, after the kernels' register blocking (sixth session):
-/// 3 -> 32 at 128^2 0.51, 32 -> 64 at 64^2 0.32, 64 -> 128 at 32^2 0.44, 128 -> 256 at 16^2
-/// 0.70, 256 -> 256 at 8^2 1.18, Inception 1x1 64 -> 16 and 3x3 16 -> 24 at 16^2 0.23 and 0.27
-/// (`examples/conv_timing.rs`).
+/// forward then beats the direct kernel by more than the backward gains. Timed forward +
+/// backward on flex at batch 16, the direct kernels win up to 128 -> 256 channels and lose at
+/// 256 -> 256.
 pub const DIRECT_2D_MAX_CHANNEL_PRODUCT: usize = 128 * 256;
 
 /// Runs burn's `Conv2d` module through [`conv2d`] (the same kernels as the 3D convolutions).
