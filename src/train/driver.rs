@@ -209,11 +209,7 @@ pub fn drive<T: TrainTask>(
 ) -> Result<RunReport<T::Validation>> {
     let policy = task.policy();
     let store = CheckpointStore::new(run, policy.keep_last)?;
-    if session.start == Start::Fresh && (!store.steps()?.is_empty() || task.holds_legacy_run(run)) {
-        return Err(Error::AlreadyExists { dir: run.to_path_buf(), what: "a training run" });
-    }
-    std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
-    record_config_allowing(run, task.config(), T::RESUME_MAY_CHANGE)?;
+    open_run_folder(task, run, &store, session.start)?;
     let (mut model, mut optimizer, mut schedule, mut state) = start(task, run, &store, session.start, progress)?;
     let metrics = MetricsLog::open(run, state.step)?;
 
@@ -249,39 +245,13 @@ pub fn drive<T: TrainTask>(
         }
         progress.advance(1);
         let done = state.step >= end || session.max_seconds.is_some_and(|s| started.elapsed().as_secs_f64() >= s);
-        if (state.step % policy.log_every.max(1) as u64 == 0 || done)
-            && let Some((figures, per_second)) = window.take()
-        {
-            progress.status(&format!("{} lr {rate:.1e}", figures.status()));
-            let record = Record {
-                step: state.step,
-                kind: RecordKind::Train,
-                figures: &figures,
-                learning_rate: Some(rate),
-                steps_per_second: Some(per_second),
-            };
-            metrics.append(&record)?;
+        if state.step % policy.log_every.max(1) as u64 == 0 || done {
+            log_train(&mut window, state.step, rate, &metrics, progress)?;
         }
         let validate_now = policy.validate_every > 0 && state.step % policy.validate_every as u64 == 0;
-        let mut validated = false;
-        if validate_now || (done && state.step >= total_steps) {
-            if let Some(v) = task.validate(&model, state.step)? {
-                let record = Record {
-                    step: state.step,
-                    kind: RecordKind::Validation,
-                    figures: &v,
-                    learning_rate: None,
-                    steps_per_second: None,
-                };
-                metrics.append(&record)?;
-                progress.status(&v.status());
-                if state.best.is_none_or(|best| v.figure() < best.value) {
-                    state.best = Some(BestMetric { step: state.step, value: v.figure() });
-                }
-                report.last_validation = Some(v);
-                validated = validate_now;
-            }
-        }
+        let validated = (validate_now || (done && state.step >= total_steps))
+            && validate_and_record(task, &model, &mut state, &metrics, &mut report, progress)?
+            && validate_now;
         let checkpoint_now = policy.checkpoint_every > 0 && state.step % policy.checkpoint_every as u64 == 0;
         if checkpoint_now || validated || done {
             save(task, run, &store, (&model, &optimizer, &schedule), &state)?;
@@ -299,6 +269,53 @@ pub fn drive<T: TrainTask>(
     report.best = state.best;
     report.seconds = started.elapsed().as_secs_f64();
     Ok(report)
+}
+
+/// Refuses a fresh start in a folder holding a run, creates the folder, and records (or checks)
+/// the task's config.
+fn open_run_folder<T: TrainTask>(task: &T, run: &Path, store: &CheckpointStore, start: Start) -> Result<()> {
+    if start == Start::Fresh && (!store.steps()?.is_empty() || task.holds_legacy_run(run)) {
+        return Err(Error::AlreadyExists { dir: run.to_path_buf(), what: "a training run" });
+    }
+    std::fs::create_dir_all(run).map_err(|e| Error::io(run, e))?;
+    record_config_allowing(run, task.config(), T::RESUME_MAY_CHANGE)
+}
+
+/// Appends the `train` record of the steps since the last one (none after no finite step).
+fn log_train<F: StepFigures>(
+    window: &mut Window<F>,
+    step: u64,
+    rate: f64,
+    metrics: &MetricsLog,
+    progress: &dyn Progress,
+) -> Result<()> {
+    let Some((figures, per_second)) = window.take() else { return Ok(()) };
+    progress.status(&format!("{} lr {rate:.1e}", figures.status()));
+    let kind = RecordKind::Train;
+    let record =
+        Record { step, kind, figures: &figures, learning_rate: Some(rate), steps_per_second: Some(per_second) };
+    metrics.append(&record)
+}
+
+/// Runs the task's validation after `state.step` steps, records it and keeps the best figure;
+/// whether the task validated (it has held-out data).
+fn validate_and_record<T: TrainTask>(
+    task: &mut T,
+    model: &T::Model,
+    state: &mut LoopState,
+    metrics: &MetricsLog,
+    report: &mut RunReport<T::Validation>,
+    progress: &dyn Progress,
+) -> Result<bool> {
+    let Some(v) = task.validate(model, state.step)? else { return Ok(false) };
+    let kind = RecordKind::Validation;
+    metrics.append(&Record { step: state.step, kind, figures: &v, learning_rate: None, steps_per_second: None })?;
+    progress.status(&v.status());
+    if state.best.is_none_or(|best| v.figure() < best.value) {
+        state.best = Some(BestMetric { step: state.step, value: v.figure() });
+    }
+    report.last_validation = Some(v);
+    Ok(true)
 }
 
 type Started<M> = (M, ModuleOptimizer, Schedule, LoopState);
