@@ -49,6 +49,9 @@ pub enum Error {
     /// A job over many items finished, but some of them failed (each was reported as it failed).
     #[error("{failed} of {total} {what} failed; first: {first}")]
     ItemsFailed { what: &'static str, failed: usize, total: usize, first: String },
+    /// No model bundle at any place looked at; the message lists them and how to fix it.
+    #[error("{0}")]
+    ModelNotFound(Box<crate::reconstruct::ModelNotFound>),
 }
 
 /// Why a run folder, checkpoint or bundle cannot be used ([`Error::Checkpoint`]).

@@ -59,18 +59,20 @@ fn eval_writes_every_table_and_figure() {
         let p = out.join(png);
         let (iw, ih) = image::image_dimensions(&p).unwrap_or_else(|e| panic!("{png}: {e}"));
         assert_eq!(iw, w, "{png} width");
-        assert!(if h > 0 { ih == h } else { ih > 0 && ih % (w / 4) == 0 }, "{png}: {iw}x{ih}");
+        // A grid: a band of column headers above its rows.
+        let band = if h > 0 { 0 } else { deformnet::render::label::HEADER_BAND_PX };
+        assert!(if h > 0 { ih == h } else { ih > band && (ih - band) % (w / 4) == 0 }, "{png}: {iw}x{ih}");
         let (painted, colours) = drawn(&p);
         assert!(painted > 2000 && colours > 8, "{png}: {painted} painted pixels, {colours} colours");
         if h == 0 {
             // A grid: in every row, each panel (input, template, output, truth) is drawn.
             let img = image::open(&p).unwrap().to_rgb8();
             let cell = w / 4;
-            for row in 0..ih / cell {
+            for row in 0..(ih - band) / cell {
                 for panel in 0..4 {
                     let inked = (0..cell)
                         .flat_map(|y| (0..cell).map(move |x| (x, y)))
-                        .filter(|&(x, y)| img.get_pixel(panel * cell + x, row * cell + y).0 != [255, 255, 255])
+                        .filter(|&(x, y)| img.get_pixel(panel * cell + x, band + row * cell + y).0 != [255, 255, 255])
                         .count();
                     assert!(inked > 100, "{png}: row {row}, panel {panel} has {inked} drawn pixels");
                 }

@@ -19,17 +19,17 @@ use deformnet::{Error, Result, io};
 use image::RgbaImage;
 
 use super::GlobalArgs;
+use super::model::ModelArg;
 use super::progress::Bar;
-use super::reconstruct::{DEFAULT_MODEL, write_png, write_result};
+use super::reconstruct::{KnownCd, PREVIEW_HEADERS, write_png, write_result};
 
 #[derive(Debug, clap::Args)]
 pub struct DemoArgs {
     /// Output folder (dataset, cache, one folder per image, contact sheet, summary.json).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
-    /// A model bundle (`deformnet export`).
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    pub model: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArg,
     /// New synthetic shapes per category.
     #[arg(long, default_value_t = 2)]
     pub per_category: usize,
@@ -44,9 +44,8 @@ type Row = (deformnet::data::ShapeKey, deformnet::data::Category, PointMetrics, 
 pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     let started = Instant::now();
     let device = global.device()?;
-    let reconstructor = Reconstructor::load(&a.model, &device).map_err(|e| {
-        Error::InvalidArgument(format!("{e} (the demo needs the shipped model; run it from the repository root)"))
-    })?;
+    let model = a.model.locate()?;
+    let reconstructor = Reconstructor::load(&model.path, &device)?;
     let bar = Bar::new();
     let config = SynthConfig {
         per_category: a.per_category.max(1),
@@ -85,7 +84,9 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         let ours = point_metrics(&r.points, &truth, &device)?;
         let rtrv = point_metrics(&r.template_points, &truth, &device)?;
         let dir = a.out.join("images").join(format!("{}-{}", record.key.category.name(), record.key.id));
-        let (mut json, previews) = write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view])?;
+        let cd = KnownCd { template: rtrv.cd, result: ours.cd };
+        let (mut json, previews) =
+            write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view], Some(cd))?;
         json["target"] = record.key.id.clone().into();
         json["ours"] = serde_json::to_value(ours).unwrap_or_default();
         json["rtrv"] = serde_json::to_value(rtrv).unwrap_or_default();
@@ -134,10 +135,10 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     for (i, s) in sheets.iter().enumerate() {
         image::imageops::overlay(&mut contact, s, 0, i64::from(h) * i as i64);
     }
-    write_png(&a.out.join("contact_sheet.png"), &contact)?;
+    write_png(&a.out.join("contact_sheet.png"), &deformnet::render::label::with_headers(&contact, &PREVIEW_HEADERS)?)?;
     let fscore_1 = |pick: fn(&Row) -> &PointMetrics| rows.iter().map(|r| pick(r).fscore_1).sum::<f64>() / n;
     let json = serde_json::json!({
-        "model": a.model.display().to_string(),
+        "model": model.path.display().to_string(),
         "seed": a.seed,
         "images": rows.iter().map(|r| r.4.clone()).collect::<Vec<_>>(),
         "mean": {

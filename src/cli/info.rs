@@ -11,6 +11,7 @@ pub fn run(_global: &GlobalArgs, _args: InfoArgs) -> deformnet::Result<()> {
     let names: Vec<&str> = BackendKind::ALL.iter().map(|k| k.name()).collect();
     println!("backends built in: {} (default: flex)", names.join(", "));
     println!("cpu threads: {}", backend::cpu_threads());
+    super::model::print_resolution();
     let adapters = backend::wgpu_adapters();
     if adapters.is_empty() {
         println!(

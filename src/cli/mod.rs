@@ -8,6 +8,7 @@ mod file_tree;
 mod fit;
 mod geometry;
 mod info;
+mod model;
 mod prepare;
 mod progress;
 mod reconstruct;
@@ -94,6 +95,8 @@ pub enum Command {
     Eval(eval::EvalArgs),
     /// Reconstruct 3D shapes from images with a model bundle (the shipped one by default).
     Reconstruct(reconstruct::ReconstructArgs),
+    /// Install a model bundle for use from any folder, or show where the default model is found.
+    Model(model::ModelArgs),
     /// Pack a trained run, its retrieval network and a template library into a model bundle.
     Export(export::ExportArgs),
     /// Train the retrieval embedding (Inception trunk, lifted structured loss) on rendered views.
@@ -121,6 +124,7 @@ pub fn main() -> ExitCode {
         Command::Train(a) => train::run(&cli.global, a),
         Command::Eval(a) => eval::run(&cli.global, a),
         Command::Reconstruct(a) => reconstruct::run(&cli.global, a),
+        Command::Model(a) => model::run(&cli.global, a),
         Command::Export(a) => export::run(&cli.global, a),
         Command::TrainRetrieval(a) => retrieval::train(&cli.global, a),
         Command::Index(a) => retrieval::index(&cli.global, a),

@@ -5,24 +5,22 @@ use std::time::Instant;
 
 use deformnet::data::Category;
 use deformnet::data::user_image::{MaskSource, frame_object};
-use deformnet::reconstruct::{ImageReconstruction, ReconstructOptions, Reconstructor};
+use deformnet::reconstruct::{CategorySource, ImageReconstruction, ReconstructOptions, Reconstruction, Reconstructor};
+use deformnet::render::label::{caption, with_headers};
 use deformnet::render::{Camera, R2N2_FOV_DEG, R2N2_IMAGE_SIZE, ViewParams, render_mesh};
 use deformnet::{Error, Result, io};
 use image::RgbaImage;
 
 use super::GlobalArgs;
-
-/// The shipped model, relative to the working directory (the repository root).
-pub const DEFAULT_MODEL: &str = "models/synth-small";
+use super::model::ModelArg;
 
 #[derive(Debug, clap::Args)]
 pub struct ReconstructArgs {
     /// Images (PNG or JPEG, any size), or folders of them.
     #[arg(long, required = true, num_args = 1..)]
     pub image: Vec<PathBuf>,
-    /// A model bundle (`deformnet export`).
-    #[arg(long, default_value = DEFAULT_MODEL)]
-    pub model: PathBuf,
+    #[command(flatten)]
+    pub model: ModelArg,
     /// The object's category; default: the majority of the nearest templates.
     #[arg(long)]
     pub category: Option<Category>,
@@ -90,12 +88,25 @@ pub fn default_view() -> ViewParams {
     ViewParams { azimuth_deg: 45.0, elevation_deg: 25.0, inplane_deg: 0.0, distance: 1.6, fov_deg: R2N2_FOV_DEG }
 }
 
-/// Input, template and result side by side, 256 px each, the meshes seen from `view`.
-pub fn preview(
+/// The preview's column headers.
+pub const PREVIEW_HEADERS: [&str; 3] = ["input", "template", "deformed"];
+
+/// Chamfer distances of the template and of the result to a known truth, for the captions.
+#[derive(Debug, Clone, Copy)]
+pub struct KnownCd {
+    pub template: f64,
+    pub result: f64,
+}
+
+/// Input, template and result side by side, 256 px each, the meshes seen from `view`, with
+/// `captions` at the bottom of the panels. No headers: [`with_headers`] adds them, once above a
+/// stack of rows.
+pub fn preview_row(
     input: &RgbaImage,
     template: &deformnet::geometry::TriMesh,
     result: &deformnet::geometry::TriMesh,
     view: &ViewParams,
+    captions: &[String; 3],
 ) -> Result<RgbaImage> {
     let cam = Camera::from_view(view, 256, 256)?;
     let mut sheet = RgbaImage::from_pixel(768, 256, image::Rgba([255, 255, 255, 255]));
@@ -103,7 +114,26 @@ pub fn preview(
     image::imageops::overlay(&mut sheet, &input, 0, 0);
     image::imageops::overlay(&mut sheet, &render_mesh(template, &cam, [150, 150, 190]), 256, 0);
     image::imageops::overlay(&mut sheet, &render_mesh(result, &cam, [200, 110, 70]), 512, 0);
+    for (k, text) in captions.iter().enumerate() {
+        caption(&mut sheet, text, (256 * k as u32, 0, 256))?;
+    }
     Ok(sheet)
+}
+
+/// What the panels of reconstruction `r` say: the category (and whether it was given), the
+/// template and its retrieval distance, and the CDs when a truth is known.
+fn preview_captions(result: &ImageReconstruction, r: &Reconstruction, cd: Option<KnownCd>) -> [String; 3] {
+    let given = if result.category_source == CategorySource::Given { " (given)" } else { "" };
+    let input = format!("{}{given}", result.category.name());
+    let template = match cd {
+        Some(cd) => format!("CD {:.4} (Rtrv), {}", cd.template, r.template.id),
+        None => format!("dist {:.3}, {}", r.distance, r.template.id),
+    };
+    let output = match cd {
+        Some(cd) => format!("CD {:.4} (Ours)", cd.result),
+        None => format!("{} points", r.points.len()),
+    };
+    [input, template, output]
 }
 
 pub fn write_png(path: &Path, image: &RgbaImage) -> Result<()> {
@@ -115,13 +145,15 @@ pub fn write_png(path: &Path, image: &RgbaImage) -> Result<()> {
 }
 
 /// Writes each reconstruction of `result` under `dir` (`points.ply`, `mesh.obj`, `preview.png`,
-/// with a `-K` suffix past the first) and returns the JSON summary and the preview images.
+/// with a `-K` suffix past the first) and returns the JSON summary and the previews' rows
+/// without their headers. `truth_cd`, when known, is the first reconstruction's.
 pub fn write_result(
     dir: &Path,
     input: &RgbaImage,
     result: &ImageReconstruction,
     reconstructor: &Reconstructor,
     view: &ViewParams,
+    truth_cd: Option<KnownCd>,
 ) -> Result<(serde_json::Value, Vec<RgbaImage>)> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, e))?;
     let mut outputs = Vec::new();
@@ -132,9 +164,10 @@ pub fn write_result(
         io::write_points(dir.join(format!("points{suffix}.ply")), &cloud)?;
         io::write_obj(dir.join(format!("mesh{suffix}.obj")), &r.mesh)?;
         let template_mesh = reconstructor.template_mesh(&r.template)?;
-        let sheet = preview(input, &template_mesh, &r.mesh, view)?;
-        write_png(&dir.join(format!("preview{suffix}.png")), &sheet)?;
-        previews.push(sheet);
+        let captions = preview_captions(result, r, truth_cd.filter(|_| k == 0));
+        let row = preview_row(input, &template_mesh, &r.mesh, view, &captions)?;
+        write_png(&dir.join(format!("preview{suffix}.png")), &with_headers(&row, &PREVIEW_HEADERS)?)?;
+        previews.push(row);
         outputs.push(serde_json::json!({
             "template": { "category": r.template.category.name(), "id": r.template.id, "distance": r.distance },
             "points": r.points.len(),
@@ -160,7 +193,8 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
         return Err(Error::InvalidArgument(format!("--mask goes with one image, got {}", images.len())));
     }
     let device = global.device()?;
-    let reconstructor = Reconstructor::load(&a.model, &device)?;
+    let model = a.model.locate()?;
+    let reconstructor = Reconstructor::load(&model.path, &device)?;
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
     let options = ReconstructOptions { category: a.category, templates: a.k, points: a.points, deform: !a.no_deform };
     let mut summaries = Vec::new();
@@ -170,7 +204,8 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
         let t = Instant::now();
         let outcome = load_input(path, a.mask.as_deref()).and_then(|(input, mask)| {
             let result = reconstructor.reconstruct(&input, &options)?;
-            let (mut json, _) = write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view())?;
+            let (mut json, _) =
+                write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view(), None)?;
             json["image"] = path.display().to_string().into();
             json["mask"] = serde_json::to_value(mask).unwrap_or_default();
             json["total_ms"] = (t.elapsed().as_secs_f64() * 1e3).into();
@@ -190,7 +225,8 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
         }
     }
     let total = serde_json::json!({
-        "model": a.model.display().to_string(),
+        "model": model.path.display().to_string(),
+        "model_source": model.source,
         "model_load_ms": load_ms,
         "images": summaries,
         "failed": failures,

@@ -19,9 +19,8 @@ static FONT_ONCE: Once = Once::new();
 /// plotters' ab_glyph backend draws only fonts registered by name.
 fn register_font() {
     FONT_ONCE.call_once(|| {
-        static DEJAVU: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
-        // The bytes are a valid TrueType file, embedded at build time.
-        plotters::style::register_font(FONT, FontStyle::Normal, DEJAVU).ok();
+        debug_assert_eq!(FONT, crate::render::label::FONT_FAMILY);
+        crate::render::label::register_embedded_font();
     });
 }
 
@@ -173,13 +172,31 @@ pub struct GridRow<'a> {
     pub panels: [Panel<'a>; 3],
 }
 
+/// The column headers of [`visual_grid`].
+pub const GRID_HEADERS: [&str; 4] = ["input", "retrieved template", "Ours", "truth"];
+
 /// A grid of reconstructions: per row, the input image, then the template (blue), the output
 /// (orange) and the ground truth (green), each `cell` pixels square and rendered from the
-/// input's view.
+/// input's view, under a band of [`GRID_HEADERS`] ([`crate::render::label::HEADER_BAND_PX`] tall).
 ///
 /// # Errors
 /// A view the camera cannot be built from.
 pub fn visual_grid(rows: &[GridRow], cell: u32) -> Result<RgbaImage> {
+    labelled_grid(rows, &[], cell)
+}
+
+/// The captions of one [`labelled_grid`] row: the category on the input, the Chamfer distance
+/// to the truth on the template and on the output, nothing on the truth.
+pub fn grid_captions(category: &str, template_cd: f64, output_cd: f64) -> [String; 4] {
+    [category.to_string(), format!("CD {template_cd:.4}"), format!("CD {output_cd:.4}"), String::new()]
+}
+
+/// [`visual_grid`] with `captions[r][k]` written at the bottom of panel `k` of row `r` (say the
+/// category on the input and the CD on the others); rows past the end or empty strings get none.
+///
+/// # Errors
+/// A view the camera cannot be built from.
+pub fn labelled_grid(rows: &[GridRow], captions: &[[String; 4]], cell: u32) -> Result<RgbaImage> {
     let mut sheet = RgbaImage::from_pixel(4 * cell, cell * rows.len().max(1) as u32, WHITE_PX);
     for (r, row) in rows.iter().enumerate() {
         let y = i64::from(cell) * r as i64;
@@ -198,8 +215,13 @@ pub fn visual_grid(rows: &[GridRow], cell: u32) -> Result<RgbaImage> {
             };
             image::imageops::overlay(&mut sheet, &img, i64::from(cell) * (k as i64 + 1), y);
         }
+        for (k, text) in captions.get(r).into_iter().flatten().enumerate() {
+            if !text.is_empty() {
+                crate::render::label::caption(&mut sheet, text, (cell * k as u32, cell * r as u32, cell))?;
+            }
+        }
     }
-    Ok(sheet)
+    crate::render::label::with_headers(&sheet, &GRID_HEADERS)
 }
 
 #[cfg(test)]
@@ -277,15 +299,37 @@ mod tests {
         };
         let row =
             GridRow { input: &input, view, panels: [Panel::Cloud(&cloud), Panel::Mesh(&mesh), Panel::Cloud(&cloud)] };
-        let grid = visual_grid(&[row], 100).unwrap();
-        assert_eq!(grid.dimensions(), (400, 100));
-        assert_eq!(grid.get_pixel(50, 50), &Rgba([10, 20, 30, 255]));
+        let grid = visual_grid(std::slice::from_ref(&row), 100).unwrap();
+        let band = crate::render::label::HEADER_BAND_PX;
+        assert_eq!(grid.dimensions(), (400, 100 + band));
+        assert_eq!(grid.get_pixel(50, band + 50), &Rgba([10, 20, 30, 255]));
         for k in 1..4 {
             let painted = (0..100)
                 .flat_map(|y| (0..100).map(move |x| (x, y)))
-                .filter(|&(x, y)| grid.get_pixel(100 * k + x, y).0[..3] != [255u8, 255, 255])
+                .filter(|&(x, y)| grid.get_pixel(100 * k + x, band + y).0[..3] != [255u8, 255, 255])
                 .count();
             assert!(painted > 50, "panel {k}: {painted} pixels drawn");
         }
+        // Each column's header is inked in the band above it.
+        for k in 0..4 {
+            let inked = (0..100)
+                .flat_map(|x| (0..band).map(move |y| (x, y)))
+                .filter(|&(x, y)| grid.get_pixel(100 * k + x, y).0[..3].iter().all(|&v| v < 128))
+                .count();
+            assert!(inked > 10, "header {k}: {inked} dark pixels");
+        }
+        // A caption changes its panel's bottom strip and only that.
+        let mut captions = grid_captions("chair", 0.1, 0.012);
+        captions[0].clear();
+        captions[1].clear();
+        let captions = [captions];
+        let captioned = labelled_grid(&[row], &captions, 100).unwrap();
+        let changed: Vec<(u32, u32)> = captioned
+            .enumerate_pixels()
+            .filter(|&(x, y, p)| p != grid.get_pixel(x, y))
+            .map(|(x, y, _)| (x, y))
+            .collect();
+        assert!(changed.len() > 30, "{} pixels changed", changed.len());
+        assert!(changed.iter().all(|&(x, y)| (200..300).contains(&x) && y >= band + 70), "{:?}", changed.first());
     }
 }

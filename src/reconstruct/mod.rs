@@ -3,9 +3,11 @@
 //!
 //! ```no_run
 //! # fn f() -> deformnet::Result<()> {
-//! use deformnet::reconstruct::{ReconstructOptions, Reconstructor};
+//! use deformnet::reconstruct::{ModelEnvironment, ReconstructOptions, Reconstructor, locate_model};
 //! let device = burn::tensor::Device::flex();
-//! let model = Reconstructor::load("models/synth-small", &device)?;
+//! // The shipped model from any folder (or give a bundle's folder to `Reconstructor::load`).
+//! let bundle = locate_model(None, &ModelEnvironment::from_process())?;
+//! let model = Reconstructor::load(&bundle.path, &device)?;
 //! let photo = image::open("chair.png").map_err(|e| deformnet::Error::format("chair.png", e.to_string()))?.to_rgba8();
 //! let (framed, _) = deformnet::data::user_image::frame_object(&photo, None)?;
 //! let out = model.reconstruct(&framed, &ReconstructOptions::default())?;
@@ -14,11 +16,16 @@
 //! ```
 
 mod bundle;
+mod locate;
 mod reconstructor;
 
 pub use bundle::{
     BUNDLE_CONFIG_FILE, BUNDLE_FORMAT_VERSION, BUNDLE_SAFETENSORS_FILE, BUNDLE_WEIGHTS_FILE, BundleConfig,
     ExportSource, TEMPLATES_DIR, WeightsFormat, export_bundle,
+};
+pub use locate::{
+    MODEL_ENV_VAR, ModelCandidate, ModelEnvironment, ModelLocation, ModelNotFound, ModelSource, SHIPPED_MODEL_NAME,
+    install_bundle, locate_model, source_tree_bundle,
 };
 pub use reconstructor::{
     CategorySource, ImageReconstruction, ReconstructOptions, Reconstruction, Reconstructor, Timings,

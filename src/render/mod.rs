@@ -4,6 +4,7 @@
 //! edges are anti-aliased with 2x2 supersampling.
 
 mod camera;
+pub mod label;
 mod mesh;
 mod points;
 mod raster;
