@@ -120,3 +120,18 @@ fn an_installed_model_is_found_by_name_and_listed() {
     assert_eq!(summary["model"], installed.display().to_string());
     assert_eq!(summary["model_source"], "user-data");
 }
+
+/// The demo from an empty folder: it reads nothing but the bundle (the fonts are embedded, the
+/// dataset is generated under `--out`), and its contact sheet is one labelled row per shape.
+#[test]
+fn the_demo_runs_from_an_empty_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = deformnet_in(dir.path(), dir.path(), &["demo", "--per-category", "1", "--out", "o"], &[]);
+    assert!(out.status.success(), "{:?}", text(&out));
+    let o = dir.path().join("o");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.join("summary.json")).unwrap()).unwrap();
+    let rows = summary["images"].as_array().unwrap().len() as u32;
+    assert_eq!(rows, 5, "one shape of each built-in category");
+    assert_eq!(image::image_dimensions(o.join("contact_sheet.png")).unwrap(), (768, rows * 256 + HEADER_BAND_PX));
+}
