@@ -126,8 +126,21 @@ pub fn autodiff_device(kind: BackendKind, wgpu_index: Option<usize>) -> Result<D
     Ok(device(kind, wgpu_index)?.autodiff())
 }
 
+/// The wgpu devices made so far, by their `DeviceKind`: a selector can be initialised once per
+/// process, and each enumeration wakes the drivers again (Mesa prints its warnings each time).
+fn wgpu_cache() -> std::sync::MutexGuard<'static, Vec<(String, Device)>> {
+    static INIT: OnceLock<Mutex<Vec<(String, Device)>>> = OnceLock::new();
+    INIT.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner())
+}
+
 fn wgpu_device(index: Option<usize>) -> Result<Device> {
     let err = |message: String| Error::Backend { backend: "wgpu".into(), message };
+    if index.is_none() {
+        let key = format!("{:?}", DeviceKind::DefaultDevice);
+        if let Some((_, d)) = wgpu_cache().iter().find(|(k, _)| *k == key) {
+            return Ok(d.clone());
+        }
+    }
     let adapters = wgpu_adapters();
     if adapters.is_empty() {
         return Err(err(
@@ -150,10 +163,8 @@ fn wgpu_device(index: Option<usize>) -> Result<Device> {
             }
         }
     };
-    // A selector can be initialised once per process; keep the devices we made.
-    static INIT: OnceLock<Mutex<Vec<(String, Device)>>> = OnceLock::new();
     let key = format!("{kind:?}");
-    let mut cache = INIT.get_or_init(Default::default).lock().unwrap_or_else(|e| e.into_inner());
+    let mut cache = wgpu_cache();
     if let Some((_, d)) = cache.iter().find(|(k, _)| *k == key) {
         return Ok(d.clone());
     }
