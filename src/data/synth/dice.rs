@@ -1,7 +1,11 @@
 //! Parameter draws for the generators.
 
+use std::ops::{Range, RangeInclusive};
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+
+use super::params::{Chance, Palette};
 
 pub struct Dice {
     rng: ChaCha8Rng,
@@ -17,14 +21,24 @@ impl Dice {
         lo + (hi - lo) * self.rng.random::<f32>()
     }
 
+    /// Uniform in `r`.
+    pub fn draw(&mut self, r: &Range<f32>) -> f32 {
+        self.range(r.start, r.end)
+    }
+
+    /// Uniform integer in `r`.
+    pub fn count(&mut self, r: &RangeInclusive<usize>) -> usize {
+        self.int(*r.start(), *r.end())
+    }
+
     /// Uniform integer in `lo..=hi`.
     pub fn int(&mut self, lo: usize, hi: usize) -> usize {
         self.rng.random_range(lo..=hi)
     }
 
     /// True with probability `p`.
-    pub fn chance(&mut self, p: f32) -> bool {
-        self.rng.random::<f32>() < p
+    pub fn chance(&mut self, p: Chance) -> bool {
+        self.rng.random::<f32>() < p.0
     }
 
     /// One of `options`, drawn with the given weights.
@@ -40,9 +54,10 @@ impl Dice {
         options[options.len() - 1].0
     }
 
-    /// A colour from `palette`, each channel jittered by up to `jitter`.
-    pub fn color(&mut self, palette: &[[u8; 3]], jitter: f32) -> [u8; 3] {
-        let base = palette[self.int(0, palette.len() - 1)];
+    /// A colour from `palette`, each channel jittered.
+    pub fn color(&mut self, palette: &Palette) -> [u8; 3] {
+        let base = palette.colors[self.int(0, palette.colors.len() - 1)];
+        let jitter = palette.jitter;
         base.map(|c| (c as f32 + self.range(-jitter, jitter)).round().clamp(0.0, 255.0) as u8)
     }
 }

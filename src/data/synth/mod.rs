@@ -3,8 +3,8 @@
 //! Every shape is up +Y, front +X, right side +Z, symmetric about z = 0 (the bilateral
 //! symmetry plane), and normalised like ShapeNetCore v1: bounding box centred at the origin
 //! with diagonal 1. Shapes are unions of closed parts (which may interpenetrate), a few
-//! thousand faces at most, and depend only on `(category, seed)`. The parameters and their
-//! ranges are documented per category in datasets/README.md.
+//! thousand faces at most, and depend only on `(category, seed)`. Each category's parameters
+//! are one typed table beside its builder (`chair::CHAIR`, ...), shown in datasets/README.md.
 
 mod airplane;
 mod assembly;
@@ -13,6 +13,7 @@ mod car;
 mod chair;
 mod dataset;
 mod dice;
+mod params;
 mod parts;
 mod sofa;
 mod views;
@@ -37,6 +38,18 @@ pub struct SynthShape {
     pub mesh: TriMesh,
     pub color: [u8; 3],
     pub description: String,
+}
+
+/// The markdown tables of `category`'s generator parameters (its typed table, field by
+/// field), as datasets/README.md shows them.
+pub fn parameter_tables(category: Category) -> String {
+    match category {
+        Category::Airplane => airplane::readme_table(),
+        Category::Bench => bench::readme_table(),
+        Category::Car => car::readme_table(),
+        Category::Chair => chair::readme_table(),
+        Category::Sofa => sofa::readme_table(),
+    }
 }
 
 /// Generates shape `seed` of `category`. The same pair always gives the same mesh (each

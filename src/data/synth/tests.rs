@@ -272,3 +272,52 @@ fn silhouette_matches_projected_surface_samples() {
         }
     }
 }
+
+/// datasets/README.md shows each category's parameter tables exactly as the typed tables
+/// render them. (Read at run time, so that a README edit needs no rebuild.)
+#[test]
+fn readme_shows_the_parameter_tables() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/datasets/README.md");
+    let readme = std::fs::read_to_string(path).unwrap();
+    let missing: Vec<String> = Category::ALL
+        .into_iter()
+        .map(|c| (c, parameter_tables(c)))
+        .filter(|(_, tables)| !readme.contains(tables))
+        .map(|(c, tables)| format!("{c}, as rendered:\n{tables}"))
+        .collect();
+    assert!(missing.is_empty(), "{path} lacks the tables of {}", missing.join("\n"));
+}
+
+#[test]
+fn tables_render_as_written_by_hand() {
+    let sled = chair::SledParams { radius: 0.01..0.018, inset: 0.0..0.03, overhang: 0.0..0.05, lean: 0.0..0.08 };
+    let expected = "| parameter | value | meaning |\n| --- | --- | --- |\n\
+        | `radius` | 0.01..0.018 | Tube radius, metres. |\n\
+        | `inset` | 0..0.03 | Inset of the runners from the seat's sides, metres. |\n\
+        | `overhang` | 0..0.05 | How far the runners reach beyond the seat's front and back, metres. |\n\
+        | `lean` | 0..0.08 | How far the uprights lean in towards the seat's middle, metres. |\n";
+    assert_eq!(params::list_table(&params::rows_of(&sled)), expected);
+    let swivel = params::rows_of(&chair::CHAIR.swivel);
+    assert_eq!((swivel[0].name.as_str(), swivel[0].value.as_str()), ("spokes", "5 0.8, 4 0.2"));
+    assert_eq!(swivel[5].value, "p 0.5");
+    let back = params::rows_of(&chair::CHAIR);
+    let slats = back.iter().find(|r| r.name == "back.slats").map(|r| r.value.as_str());
+    assert_eq!(slats, Some("2..=6"));
+    let kinds = [("a".to_string(), params::rows_of(&sled)), ("b".to_string(), params::rows_of(&chair::CHAIR.sled))];
+    let by_kind = params::kind_table(&kinds);
+    assert!(by_kind.starts_with("| parameter | a | b | meaning |\n| --- | --- | --- | --- |\n"));
+    assert!(by_kind.contains(
+        "| `lean` | 0..0.08 | 0..0.08 | How far the uprights lean in towards the seat's middle, metres. |\n"
+    ));
+}
+
+/// The per-kind tables are indexed by the kind's discriminant.
+#[test]
+fn kind_tables_follow_the_enums() {
+    for (i, (kind, _)) in airplane::KINDS.iter().enumerate() {
+        assert_eq!(*kind as usize, i, "{kind:?}");
+    }
+    for (i, (body, _)) in car::BODIES.iter().enumerate() {
+        assert_eq!(*body as usize, i, "{body:?}");
+    }
+}
