@@ -8,7 +8,7 @@ use deformnet::data::cache::ShapeCache;
 use deformnet::reconstruct::{ExportSource, WeightsFormat, export_bundle};
 
 use super::GlobalArgs;
-use super::prepare::DatasetArgs;
+use super::args::DatasetArgs;
 use super::progress::Bar;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -1,5 +1,6 @@
 //! Command-line front end. Only this module knows clap and the terminal.
 
+mod args;
 mod demo;
 mod distance;
 mod eval;

@@ -106,13 +106,7 @@ pub fn preview(
     Ok(sheet)
 }
 
-pub fn write_png(path: &Path, image: &RgbaImage) -> Result<()> {
-    let mut bytes = Vec::new();
-    image::DynamicImage::ImageRgba8(image.clone())
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .map_err(|e| Error::format(path, format!("encoding PNG: {e}")))?;
-    io::write_atomic_bytes(path, &bytes)
-}
+pub use deformnet::io::write_png;
 
 /// Writes each reconstruction of `result` under `dir` (`points.ply`, `mesh.obj`, `preview.png`,
 /// with a `-K` suffix past the first) and returns the JSON summary and the preview images.

@@ -8,7 +8,7 @@ use std::time::Instant;
 use clap::ValueEnum;
 use deformnet::data::batch::TemplatePool;
 use deformnet::data::cache::ShapeCache;
-use deformnet::data::{IndexOptions, ShapeIndex, ShapeKey, ShapeRecord, Split, Subset, summarize_skipped};
+use deformnet::data::{ShapeKey, ShapeRecord, Subset, summarize_skipped};
 use deformnet::model::embedding::EmbeddingNetConfig;
 use deformnet::progress::Progress;
 use deformnet::render::R2N2_IMAGE_SIZE;
@@ -20,8 +20,11 @@ use deformnet::train::retrieval::{
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
-use super::prepare::DatasetArgs;
+use super::args::DatasetArgs;
+// cli/train.rs names these here.
+pub(super) use super::args::scan;
 use super::progress::Bar;
+pub(super) use deformnet::data::spread;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LossArg {
@@ -104,25 +107,6 @@ fn net_config(spec: &str) -> Result<EmbeddingNetConfig> {
     }
 }
 
-/// The dataset's shapes with renderings and the split.
-pub(super) fn scan(dataset: &DatasetArgs, split_file: Option<&Path>, bar: &Bar) -> Result<(ShapeIndex, Split)> {
-    let options = IndexOptions {
-        categories: dataset.categories(),
-        require_mesh: false,
-        require_renderings: true,
-        ..IndexOptions::default()
-    };
-    let index = ShapeIndex::scan(&dataset.roots(), &options, bar)?;
-    if index.is_empty() {
-        return Err(Error::InvalidArgument("no shapes with renderings found".into()));
-    }
-    let split = match split_file {
-        Some(f) => Split::read(f)?,
-        None => Split::r2n2(&index, deformnet::data::R2N2_TRAIN_FRACTION)?,
-    };
-    Ok((index, split))
-}
-
 fn load_views(records: &[&ShapeRecord], side: Option<u32>, bar: &Bar) -> ViewSet {
     let (views, skipped) = ViewSet::load(records, ViewSelection { side, ..ViewSelection::all() }, bar);
     for line in summarize_skipped(&skipped, 10) {
@@ -148,12 +132,6 @@ fn keep_cached<'a>(records: Vec<&'a ShapeRecord>, dir: Option<&Path>) -> Result<
         return Err(Error::InvalidArgument(format!("none of the selected shapes is in the cache {}", dir.display())));
     }
     Ok(kept)
-}
-
-/// Every `n`-th record so that about `count` remain, spread over the (sorted) categories.
-pub(super) fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
-    let stride = records.len().div_ceil(count.max(1)).max(1);
-    records.into_iter().step_by(stride).collect()
 }
 
 pub fn train(global: &GlobalArgs, a: TrainRetrievalArgs) -> Result<()> {
@@ -224,9 +202,9 @@ pub struct IndexArgs {
     pub checkpoint: PathBuf,
     #[command(flatten)]
     pub dataset: DatasetArgs,
-    /// Which shapes: train, val, test or all.
-    #[arg(long, default_value = "train")]
-    pub split: String,
+    /// Which shapes.
+    #[arg(long, value_enum, default_value_t = SplitArg::Train, ignore_case = true)]
+    pub split: SplitArg,
     #[arg(long)]
     pub split_file: Option<PathBuf>,
     /// Folder for the index files (default: the checkpoint folder).
@@ -236,6 +214,28 @@ pub struct IndexArgs {
     /// be read by `train`.
     #[arg(long)]
     pub cache: Option<PathBuf>,
+}
+
+/// The shapes `index` embeds: one subset of the split, or all of them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum SplitArg {
+    Train,
+    #[value(alias = "valid", alias = "validation")]
+    Val,
+    Test,
+    /// Every shape, whatever its subset.
+    All,
+}
+
+impl SplitArg {
+    fn subset(self) -> Option<Subset> {
+        match self {
+            SplitArg::Train => Some(Subset::Train),
+            SplitArg::Val => Some(Subset::Val),
+            SplitArg::Test => Some(Subset::Test),
+            SplitArg::All => None,
+        }
+    }
 }
 
 /// Embeds every view of `records` and builds the index of their shapes.
@@ -256,9 +256,9 @@ pub fn index(global: &GlobalArgs, a: IndexArgs) -> Result<()> {
     let embedder = Embedder::load(&a.checkpoint, &device)?;
     let bar = Bar::new();
     let (shapes, split) = scan(&a.dataset, a.split_file.as_deref(), &bar)?;
-    let records: Vec<&ShapeRecord> = match a.split.as_str() {
-        "all" => shapes.records().iter().collect(),
-        s => split.select(&shapes, s.parse::<Subset>()?),
+    let records: Vec<&ShapeRecord> = match a.split.subset() {
+        None => shapes.records().iter().collect(),
+        Some(subset) => split.select(&shapes, subset),
     };
     let records = keep_cached(records, a.cache.as_deref())?;
     let t = Instant::now();
@@ -268,7 +268,7 @@ pub fn index(global: &GlobalArgs, a: IndexArgs) -> Result<()> {
     println!(
         "indexed {} shapes ({}) in {:.1} s into {}",
         index.len(),
-        a.split,
+        a.split.subset().map_or("all", Subset::name),
         t.elapsed().as_secs_f64(),
         out.display()
     );
@@ -318,7 +318,7 @@ pub fn retrieve(global: &GlobalArgs, a: RetrieveArgs) -> Result<()> {
         "hits": hits,
         "warning": warning,
     });
-    println!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+    println!("{}", serde_json::to_string_pretty(&json).map_err(|e| Error::serialization("the retrieved shapes", e))?);
     Ok(())
 }
 
@@ -359,7 +359,7 @@ pub fn eval(global: &GlobalArgs, a: EvalRetrievalArgs) -> Result<()> {
     let eval_s = t.elapsed().as_secs_f64();
     let speed = speed(&embedder, &test)?;
     let json = serde_json::json!({ "report": report, "speed": speed, "eval_seconds": eval_s });
-    println!("{}", serde_json::to_string_pretty(&json).unwrap_or_default());
+    println!("{}", serde_json::to_string_pretty(&json).map_err(|e| Error::serialization("the retrieval figures", e))?);
     Ok(())
 }
 

@@ -42,6 +42,21 @@ impl FromStr for Subset {
     }
 }
 
+/// Serialized as [`Subset::name`].
+impl serde::Serialize for Subset {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> std::result::Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.name())
+    }
+}
+
+/// Read back as [`FromStr`] accepts a subset.
+impl<'de> serde::Deserialize<'de> for Subset {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> std::result::Result<Self, D::Error> {
+        let name = String::deserialize(deserializer)?;
+        name.parse().map_err(serde::de::Error::custom)
+    }
+}
+
 /// The fraction of each category 3D-R2N2 trains on.
 pub const R2N2_TRAIN_FRACTION: f64 = 0.8;
 

@@ -7,9 +7,10 @@ use std::collections::{BTreeMap, HashMap};
 
 use burn::prelude::*;
 use rayon::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::metrics::{DenseMetrics, dense_metrics};
+use super::results::RowCategory;
 use crate::Result;
 use crate::data::cache::{SampleSet, ShapeCache};
 use crate::data::{Category, ShapeKey};
@@ -33,10 +34,10 @@ pub struct DenseClouds {
     pub truth: Vec<Vec3>,
 }
 
-/// Per category (or `"mean"`, over the category means): Ours and Rtrv on the dense samples.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// Per category (or the mean over the category means): Ours and Rtrv on the dense samples.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DenseRow {
-    pub category: String,
+    pub category: RowCategory,
     /// Points per cloud.
     pub points: usize,
     pub ours: DenseMetrics,
@@ -109,7 +110,7 @@ pub fn evaluate_dense(
     let mut rows: Vec<DenseRow> = by_category
         .iter()
         .map(|(c, group)| DenseRow {
-            category: c.name().to_string(),
+            category: RowCategory::Category(*c),
             points: group[0].2,
             ours: mean(&group.iter().map(|g| g.0).collect::<Vec<_>>()),
             rtrv: mean(&group.iter().map(|g| g.1).collect::<Vec<_>>()),
@@ -118,7 +119,7 @@ pub fn evaluate_dense(
         .collect();
     if !rows.is_empty() {
         rows.push(DenseRow {
-            category: "mean".into(),
+            category: RowCategory::Mean,
             points: rows[0].points,
             ours: mean(&rows.iter().map(|r| r.ours).collect::<Vec<_>>()),
             rtrv: mean(&rows.iter().map(|r| r.rtrv).collect::<Vec<_>>()),
@@ -130,7 +131,11 @@ pub fn evaluate_dense(
 
 /// The dense rows as Markdown, with Ours/Rtrv and, where `sparse_ours_cd` gives it, Ours' CD at
 /// the training resolution (`sparse_points`) beside the dense one.
-pub fn dense_markdown(rows: &[DenseRow], sparse_points: usize, sparse_ours_cd: &dyn Fn(&str) -> Option<f64>) -> String {
+pub fn dense_markdown(
+    rows: &[DenseRow],
+    sparse_points: usize,
+    sparse_ours_cd: &dyn Fn(RowCategory) -> Option<f64>,
+) -> String {
     let points = rows.first().map_or(0, |r| r.points);
     let mut s = format!(
         "| category | Ours CD ({points}) | Rtrv CD ({points}) | Ours/Rtrv CD | Ours CD ({sparse_points}) | Ours F@1% | Rtrv F@1% | images |\n\
@@ -138,7 +143,7 @@ pub fn dense_markdown(rows: &[DenseRow], sparse_points: usize, sparse_ours_cd: &
     );
     for r in rows {
         let ratio = if r.rtrv.cd > 0.0 { format!("{:.3}", r.ours.cd / r.rtrv.cd) } else { "-".into() };
-        let sparse = sparse_ours_cd(&r.category).map_or("-".into(), |v| format!("{v:.4}"));
+        let sparse = sparse_ours_cd(r.category).map_or("-".into(), |v| format!("{v:.4}"));
         s += &format!(
             "| {} | {:.4} | {:.4} | {ratio} | {sparse} | {:.3} | {:.3} | {} |\n",
             r.category, r.ours.cd, r.rtrv.cd, r.ours.fscore_1, r.rtrv.fscore_1, r.n_images

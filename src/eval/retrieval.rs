@@ -73,28 +73,27 @@ fn accuracy(index: &RetrievalIndex, queries: &[(ShapeKey, Vec<f32>)]) -> Result<
     Ok([top1 as f32 / n.max(1) as f32, major as f32 / n.max(1) as f32])
 }
 
-/// `test` records need renderings and meshes; `index_records` must include the records (with
-/// meshes) of the index's shapes.
-pub fn evaluate_retrieval(
+/// Each test view's embedding (one entry per shape, its views' embeddings concatenated),
+/// plain and rendered in another look: with the look's own backdrop, then with every backdrop
+/// a checker, then a gradient.
+struct Embedded {
+    clean: Vec<(ShapeKey, Vec<f32>)>,
+    other: Vec<(ShapeKey, Vec<f32>)>,
+    by_family: [Vec<(ShapeKey, Vec<f32>)>; 2],
+}
+
+fn embed_views<'a>(
     embedder: &Embedder,
-    index: &RetrievalIndex,
-    test: &[&ShapeRecord],
-    index_records: &[&ShapeRecord],
+    views: &ViewSet,
+    record: &dyn Fn(&ShapeKey) -> Option<&'a ShapeRecord>,
     options: &RetrievalEvalOptions,
     progress: &dyn Progress,
-) -> Result<RetrievalReport> {
-    let (views, skipped) = ViewSet::load(test, ViewSelection::all(), progress);
-    if views.is_empty() {
-        return Err(Error::InvalidArgument(format!("no test shape with readable views ({} skipped)", skipped.len())));
-    }
-    let record = |k: &ShapeKey| test.iter().chain(index_records).find(|r| &r.key == k).copied();
+) -> Result<Embedded> {
     progress.start("embed test", views.len() as u64);
-    let mut clean = Vec::new();
-    let mut other = Vec::new();
+    let mut out = Embedded { clean: Vec::new(), other: Vec::new(), by_family: [Vec::new(), Vec::new()] };
     let families = [OtherLookBackdrop::Checker, OtherLookBackdrop::Gradient];
-    let mut by_family: [Vec<(ShapeKey, Vec<f32>)>; 2] = [Vec::new(), Vec::new()];
     for (i, key) in views.shapes().iter().enumerate() {
-        clean.push((key.clone(), embedder.embed_rgba(views.views(i))?));
+        out.clean.push((key.clone(), embedder.embed_rgba(views.views(i))?));
         let r = record(key).ok_or_else(|| Error::InvalidArgument(format!("{key} has no record")))?;
         let rendered = r.renderings.as_ref().map(|s| s.views().to_vec()).unwrap_or_default();
         let mesh = r.read_mesh()?;
@@ -108,20 +107,25 @@ pub fn evaluate_retrieval(
                 })
                 .collect()
         };
-        other.push((key.clone(), embedder.embed_rgba(&render(None)?)?));
-        for (out, family) in by_family.iter_mut().zip(families) {
-            out.push((key.clone(), embedder.embed_rgba(&render(Some(family))?)?));
+        out.other.push((key.clone(), embedder.embed_rgba(&render(None)?)?));
+        for (embedded, family) in out.by_family.iter_mut().zip(families) {
+            embedded.push((key.clone(), embedder.embed_rgba(&render(Some(family))?)?));
         }
         progress.advance(1);
     }
     progress.finish();
-    let [category_accuracy_top1, category_accuracy_majority5] = accuracy(index, &clean)?;
-    let [other_look_accuracy_top1, other_look_accuracy_majority5] = accuracy(index, &other)?;
-    let [other_look_checker_top1, _] = accuracy(index, &by_family[0])?;
-    let [other_look_gradient_top1, _] = accuracy(index, &by_family[1])?;
-    let self_recall = split_view_recall(index.config(), &clean, &[1, 5])?;
+    Ok(out)
+}
 
-    // Templates: retrieved (first view's embedding) and random, both same category, train pool.
+/// Mean Chamfer of each test shape to its retrieved template (queried with its first view's
+/// embedding) and to a random same-category one, under the test shape's hemisphere normalization.
+fn template_chamfers<'a>(
+    index: &RetrievalIndex,
+    clean: &[(ShapeKey, Vec<f32>)],
+    record: &(dyn Fn(&ShapeKey) -> Option<&'a ShapeRecord> + Sync),
+    options: &RetrievalEvalOptions,
+    progress: &dyn Progress,
+) -> Result<(f32, f32)> {
     let dim = index.dim();
     let queries: Vec<(ShapeKey, Vec<f32>)> = clean.iter().map(|(k, e)| (k.clone(), e[..dim].to_vec())).collect();
     let sampler = RetrievalSampler::new(index, &queries, RETRIEVAL_CANDIDATES, options.seed)?;
@@ -161,7 +165,32 @@ pub fn evaluate_retrieval(
         let d = chamfer_distance(stack(0), stack(j), &ChamferOptions::default())?.distance.reduced()?;
         Ok(d.into_scalar::<f32>())
     };
-    let (chamfer_retrieved, chamfer_random) = (mean_chamfer(1)?, mean_chamfer(2)?);
+    Ok((mean_chamfer(1)?, mean_chamfer(2)?))
+}
+
+/// `test` records need renderings and meshes; `index_records` must include the records (with
+/// meshes) of the index's shapes.
+pub fn evaluate_retrieval(
+    embedder: &Embedder,
+    index: &RetrievalIndex,
+    test: &[&ShapeRecord],
+    index_records: &[&ShapeRecord],
+    options: &RetrievalEvalOptions,
+    progress: &dyn Progress,
+) -> Result<RetrievalReport> {
+    let (views, skipped) = ViewSet::load(test, ViewSelection::all(), progress);
+    if views.is_empty() {
+        return Err(Error::InvalidArgument(format!("no test shape with readable views ({} skipped)", skipped.len())));
+    }
+    let record = |k: &ShapeKey| test.iter().chain(index_records).find(|r| &r.key == k).copied();
+    let Embedded { clean, other, by_family } = embed_views(embedder, &views, &record, options, progress)?;
+    let [category_accuracy_top1, category_accuracy_majority5] = accuracy(index, &clean)?;
+    let [other_look_accuracy_top1, other_look_accuracy_majority5] = accuracy(index, &other)?;
+    let [other_look_checker_top1, _] = accuracy(index, &by_family[0])?;
+    let [other_look_gradient_top1, _] = accuracy(index, &by_family[1])?;
+    let self_recall = split_view_recall(index.config(), &clean, &[1, 5])?;
+    let (chamfer_retrieved, chamfer_random) = template_chamfers(index, &clean, &record, options, progress)?;
+    let dim = index.dim();
     Ok(RetrievalReport {
         index_shapes: index.len(),
         test_shapes: views.len(),

@@ -45,6 +45,19 @@ pub fn load_image_rgba(path: impl AsRef<Path>) -> Result<RgbaImage> {
     Ok(image.to_rgba8())
 }
 
+/// Writes `image` to `path` as a PNG, atomically.
+///
+/// # Errors
+/// The encoder's failure (named as this file's), or the write's.
+pub fn write_png(path: impl AsRef<Path>, image: &RgbaImage) -> Result<()> {
+    let path = path.as_ref();
+    let mut bytes = Vec::new();
+    image
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .map_err(|e| Error::format(path, format!("encoding PNG: {e}")))?;
+    crate::io::write_atomic_bytes(path, &bytes)
+}
+
 /// Decodes an image, composites it over `options.background` and resizes it.
 ///
 /// Each channel becomes `round((c * a + bg * (255 - a)) / 255)`, computed exactly in

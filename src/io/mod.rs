@@ -15,7 +15,7 @@ mod table;
 #[cfg(test)]
 mod test_util;
 
-pub use self::image::{ImageOptions, composite, image_to_chw, load_image_rgb, load_image_rgba};
+pub use self::image::{ImageOptions, composite, image_to_chw, load_image_rgb, load_image_rgba, write_png};
 pub use atomic::{write_atomic, write_atomic_bytes};
 pub use binvox::{decode_binvox, encode_binvox, read_binvox, write_binvox};
 pub use json::{read_json, write_json};
