@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use deformnet::data::cache::ShapeCache;
-use deformnet::data::{Subset, summarize_skipped};
+use deformnet::data::{Subset, spread, summarize_skipped};
 use deformnet::model::{DeformNetConfig, NetworkChoice};
 use deformnet::train::deformnet::{
     DeformTrainConfig, PointLoss, TemplateChoice, TrainData, read_run_config, train_deformnet,
@@ -15,9 +15,8 @@ use deformnet::train::{Session, Start};
 use deformnet::{Error, Result};
 
 use super::GlobalArgs;
-use super::prepare::DatasetArgs;
+use super::args::{DatasetArgs, scan};
 use super::progress::Bar;
-use super::retrieval::{scan, spread};
 
 #[derive(Debug, clap::Args)]
 pub struct TrainArgs {
