@@ -1,4 +1,5 @@
-//! Network benchmarks: `cargo bench --bench net [-- FILTER]`. Results and PyTorch's figures
+//! Network benchmarks: `cargo bench --bench net [-- WORD...]` (the cases whose names contain
+//! every WORD). Results and PyTorch's figures
 //! beside them: benches/README.md (`benches/run.sh` measures both in one run).
 //!
 //! Networks: the reference network at full width (`ReferenceNetConfig::new(1)`, 3.68M
@@ -10,7 +11,8 @@
 //! Every case runs in a child process of its own (this binary with `--case NAME`), so the peak
 //! resident memory it reports is its own. Cases on flex run by default, plus the `small` config
 //! on ndarray and wgpu; `DEFORMNET_BENCH_SLOW=1` adds the large networks on ndarray and wgpu
-//! (minutes per step: ndarray's and lavapipe's 3D convolutions).
+//! (minutes per step: ndarray's and lavapipe's 3D convolutions). Where the time goes inside a
+//! network: `benches/net_parts.rs`.
 
 #[path = "net/step.rs"]
 mod step;
@@ -174,13 +176,13 @@ fn main() {
         }
         return;
     }
-    let filter = args.iter().find(|a| !a.starts_with('-'));
+    let filter = timing::Filter::from_args();
     println!("allocator: {allocator}, {} threads", deformnet::backend::cpu_threads());
-    println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
+    timing::print_header();
     let exe = std::env::current_exe().expect("the bench binary's path");
     for case in Case::all() {
         let name = case.name();
-        if filter.is_some_and(|f| !name.contains(f.as_str())) {
+        if !filter.matches(&name) {
             continue;
         }
         match std::process::Command::new(&exe).args(["--case", &name]).env("DEFORMNET_BENCH_OWN_PROCESS", "1").status()

@@ -1,4 +1,5 @@
-//! Op benchmarks on every backend: `cargo bench --bench ops [-- FILTER]`.
+//! Op benchmarks on every backend: `cargo bench --bench ops [-- WORD...]` (the cases whose names
+//! contain every WORD).
 //! Results and the reference figures beside them: benches/README.md.
 
 #[path = "ops/chamfer.rs"]
@@ -12,10 +13,10 @@ mod timing;
 
 fn main() {
     let allocator = timing::steady_state_allocator();
-    let filter = std::env::args().skip(1).find(|a| !a.starts_with('-'));
-    let run = |name: &str| filter.as_deref().is_none_or(|f| name.contains(f));
+    let filter = timing::Filter::from_args();
+    let run = |name: &str| filter.matches(name);
     println!("allocator: {allocator}");
-    println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "iters");
+    timing::print_header();
     // Every CPU case first: once a wgpu device exists, lavapipe's worker threads slow the
     // host code that follows (exact EMD measured 12.9 -> 24 ms at 1024 points after it).
     let cpu = |name: &str| run(name) && !name.contains("wgpu");

@@ -13,7 +13,7 @@
 #             dev build: dependencies at opt-level 3, this crate at 1)
 # --peers     refbench subcommands to run (default all four)
 # --out       where the raw results go (default $CARGO_TARGET_DIR/bench-run)
-# FILTER      substring of our case names (as `cargo bench -- FILTER`)
+# FILTER      words our case names must all contain (as `cargo bench -- WORD...`)
 # Threads: RAYON_NUM_THREADS if set, else the number of cores; the peers get the same count.
 set -euo pipefail
 cd "$(dirname "$0")/.."

@@ -1,4 +1,5 @@
-//! A small timing loop: warm up, then report the median, minimum and maximum wall time.
+//! A small timing loop: warm up, then report the median, minimum and maximum wall time; and the
+//! case filter every bench binary takes.
 //!
 //! With `DEFORMNET_BENCH_JSON=FILE` every case is also appended to FILE as one JSON line
 //! (`benches/run.sh` reads them to write the tables of `benches/README.md`).
@@ -13,6 +14,26 @@ pub fn steady_state_allocator() -> &'static str {
         return "glibc defaults";
     }
     deformnet::backend::pin_allocator_thresholds()
+}
+
+/// The cases a bench binary's command line asks for: every argument that is not a flag (`cargo
+/// bench` passes `--bench`) is a word the case name must contain, so `-- ours 32^3` picks the
+/// cases whose names contain both. No word: every case.
+pub struct Filter(Vec<String>);
+
+impl Filter {
+    pub fn from_args() -> Self {
+        Filter(std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect())
+    }
+
+    pub fn matches(&self, name: &str) -> bool {
+        self.0.iter().all(|word| name.contains(word.as_str()))
+    }
+}
+
+/// The column heads of [`time_case`]'s rows.
+pub fn print_header() {
+    println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
 }
 
 /// Peak resident memory of this process so far (`VmHWM`), in MiB; `None` off Linux.

@@ -1,11 +1,8 @@
-//! Timing of the shipped model with the model loaded: one image -> embedding -> retrieval ->
-//! offsets -> 16384 deformed points (and the mesh), on flex.
-//!
-//! ```text
-//! cargo run --example reconstruct_timing
-//! ```
+//! Reconstruction with the shipped model (`models/synth-small`), loaded once: one image ->
+//! embedding -> retrieval -> offsets -> deformed points (16384 or 1024) and mesh, on flex:
+//! `cargo bench --bench reconstruct [-- WORD...]` (the cases whose names contain every WORD).
 
-#[path = "../benches/ops/timing.rs"]
+#[path = "ops/timing.rs"]
 mod timing;
 
 use burn::tensor::Device;
@@ -14,8 +11,9 @@ use deformnet::reconstruct::{ReconstructOptions, Reconstructor};
 
 fn main() -> deformnet::Result<()> {
     let allocator = timing::steady_state_allocator();
+    let filter = timing::Filter::from_args();
     println!("shipped model, flex, {} threads, {allocator}", deformnet::backend::cpu_threads());
-    println!("{:<52} {:>10} {:>10} {:>10}", "case", "median ms", "min ms", "samples");
+    timing::print_header();
     let scratch = tempfile::tempdir().map_err(|e| deformnet::Error::io("temporary folder", e))?;
     let config = SynthConfig { per_category: 1, views: 1, seed: 11, ..SynthConfig::default() };
     let roots = write_synthetic(scratch.path(), &config, &deformnet::progress::NoProgress)?.roots;
@@ -30,6 +28,9 @@ fn main() -> deformnet::Result<()> {
     for (name, points) in
         [("image -> 16384 deformed points and mesh", 16384), ("image -> 1024 deformed points and mesh", 1024)]
     {
+        if !filter.matches(name) {
+            continue;
+        }
         let options = ReconstructOptions { points, ..ReconstructOptions::default() };
         timing::time_case(name, 2, 30, 15.0, || {
             if let Err(e) = model.reconstruct(&image, &options) {
