@@ -52,16 +52,16 @@ const LAYERS: [Layer; 10] = [
     layer("ref conv 1->16 k3 s1, 32^3", false, [1, 16], 32, 3, 1, 1),
 ];
 
-/// 2D layers: (name, [in, out] channels, side, kernel, stride, padding).
-const LAYERS_2D: [(&str, [usize; 2], usize, usize, usize, usize); 8] = [
-    ("2d ref img 3->32 k3 s2, 128^2", [3, 32], 128, 3, 2, 1),
-    ("2d ref img 32->64 k3 s2, 64^2", [32, 64], 64, 3, 2, 1),
-    ("2d ref img 64->128 k3 s2, 32^2", [64, 128], 32, 3, 2, 1),
-    ("2d ref img 128->256 k3 s2, 16^2", [128, 256], 16, 3, 2, 1),
-    ("2d ref img 256->256 k3 s2, 8^2", [256, 256], 8, 3, 2, 1),
-    ("2d small stem 3->32 k5 s2, 64^2", [3, 32], 64, 5, 2, 2),
-    ("2d small 1x1 64->16, 16^2", [64, 16], 16, 1, 1, 0),
-    ("2d small 3x3 16->24, 16^2", [16, 24], 16, 3, 1, 1),
+/// 2D layers (`transposed` is false for all).
+const LAYERS_2D: [Layer; 8] = [
+    layer("2d ref img 3->32 k3 s2, 128^2", false, [3, 32], 128, 3, 2, 1),
+    layer("2d ref img 32->64 k3 s2, 64^2", false, [32, 64], 64, 3, 2, 1),
+    layer("2d ref img 64->128 k3 s2, 32^2", false, [64, 128], 32, 3, 2, 1),
+    layer("2d ref img 128->256 k3 s2, 16^2", false, [128, 256], 16, 3, 2, 1),
+    layer("2d ref img 256->256 k3 s2, 8^2", false, [256, 256], 8, 3, 2, 1),
+    layer("2d small stem 3->32 k5 s2, 64^2", false, [3, 32], 64, 5, 2, 2),
+    layer("2d small 1x1 64->16, 16^2", false, [64, 16], 16, 1, 1, 0),
+    layer("2d small 3x3 16->24, 16^2", false, [16, 24], 16, 3, 1, 1),
 ];
 
 /// The two cases of one side of one layer.
@@ -97,7 +97,8 @@ fn time_side<const D: usize>(
 }
 
 fn time_2d(filter: &Filter, device: &Device) {
-    for &(name, [ci, co], size, k, s, p) in LAYERS_2D.iter().filter(|l| wanted(filter, l.0, &["burn", "ours"])) {
+    for l in LAYERS_2D.iter().filter(|l| wanted(filter, l.name, &["burn", "ours"])) {
+        let ([ci, co], size, k, s, p) = (l.channels, l.size, l.kernel, l.stride, l.padding);
         let x = Tensor::<4>::random([BATCH, ci, size, size], Distribution::Uniform(-1.0, 1.0), device);
         let w = Tensor::<4>::random([co, ci, k, k], Distribution::Uniform(-0.1, 0.1), device).require_grad();
         let b = Tensor::<1>::zeros([co], device).require_grad();
@@ -105,8 +106,8 @@ fn time_2d(filter: &Filter, device: &Device) {
         let ours = |x: Tensor<4>| {
             conv::conv2d(x, w.clone(), Some(b.clone()), [s; 2], [p; 2], Layout::ChannelsFirst).expect("shapes")
         };
-        time_side(filter, name, "burn", &x, &burn_op);
-        time_side(filter, name, "ours", &x, &ours);
+        time_side(filter, l.name, "burn", &x, &burn_op);
+        time_side(filter, l.name, "ours", &x, &ours);
     }
 }
 
