@@ -1,6 +1,6 @@
 //! One timed training step (forward, the training loss, backward, Adam), with the loss and the
 //! optimizer of `DeformTrainConfig::paper`, so that a change to either is timed; shared by
-//! `benches/net.rs` and `examples/refnet_timing.rs` (both include `timing` too).
+//! `benches/net.rs` and `benches/net_parts.rs` (both include `timing` too).
 
 use burn::module::Module;
 use burn::optim::GradientsParams;
