@@ -135,3 +135,28 @@ fn the_demo_runs_from_an_empty_folder() {
     assert_eq!(rows, 5, "one shape of each built-in category");
     assert_eq!(image::image_dimensions(o.join("contact_sheet.png")).unwrap(), (768, rows * 256 + HEADER_BAND_PX));
 }
+
+/// `retrieve` without `--index` queries the default model's bundle (which holds the index and
+/// the embedding network): from an empty folder its answer equals that of `--index` naming the
+/// source tree's bundle.
+#[test]
+fn retrieve_defaults_to_the_model_bundle() {
+    let dir = tempfile::tempdir().unwrap();
+    let image = chair_rendering(dir.path());
+    let empty = dir.path().join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let image = image.to_str().unwrap();
+    let bundle = Path::new(env!("CARGO_MANIFEST_DIR")).join("models").join(SHIPPED_MODEL_NAME);
+    let json = |args: &[&str]| {
+        let out = deformnet_in(&empty, dir.path(), args, &[]);
+        let (stdout, stderr) = text(&out);
+        assert!(out.status.success(), "{stderr}");
+        let mut v: serde_json::Value = serde_json::from_str(stdout.trim()).unwrap();
+        v.as_object_mut().unwrap().remove("timing_ms");
+        v
+    };
+    let by_default = json(&["retrieve", "--image", image, "--k", "3"]);
+    let named = json(&["retrieve", "--index", bundle.to_str().unwrap(), "--image", image, "--k", "3"]);
+    assert_eq!(by_default["hits"].as_array().unwrap().len(), 3);
+    assert_eq!(by_default["hits"], named["hits"]);
+}

@@ -263,8 +263,11 @@ pub fn index(global: &GlobalArgs, a: IndexArgs) -> Result<()> {
 #[derive(Debug, clap::Args)]
 pub struct RetrieveArgs {
     /// Folder with the index and the embedding network (a `train-retrieval` run after `index`).
-    #[arg(long)]
-    pub index: PathBuf,
+    /// Default: the model bundle of `--model` (which holds both).
+    #[arg(long, conflicts_with = "model")]
+    pub index: Option<PathBuf>,
+    #[command(flatten)]
+    pub model: super::model::ModelArg,
     /// Query image (any size; RGBA renders are composited on white).
     #[arg(long)]
     pub image: PathBuf,
@@ -277,10 +280,14 @@ pub struct RetrieveArgs {
 
 pub fn retrieve(global: &GlobalArgs, a: RetrieveArgs) -> Result<()> {
     let device = global.device()?;
-    let index = RetrievalIndex::load(&a.index)?;
-    let embedder = Embedder::load(&a.index, &device)?;
+    let folder = match &a.index {
+        Some(run) => run.clone(),
+        None => a.model.locate()?.path,
+    };
+    let index = RetrievalIndex::load(&folder)?;
+    let embedder = Embedder::load(&folder, &device)?;
     if embedder.config() != index.config() {
-        return Err(Error::format(RetrievalIndex::meta_path(&a.index), "the index was built with another network"));
+        return Err(Error::format(RetrievalIndex::meta_path(&folder), "the index was built with another network"));
     }
     let (embedding, warning) = embedder.embed_file(&a.image)?;
     let r = index.query(&embedding, a.category, a.k)?;

@@ -73,6 +73,8 @@ pub struct GridItem {
     pub target: ShapeKey,
     pub template_key: ShapeKey,
     pub image: std::path::PathBuf,
+    /// The view's index among the shape's renderings (the `view` of its [`ItemResult`]s).
+    pub view_index: usize,
     pub view: crate::render::ViewParams,
     pub template: Vec<Vec3>,
     pub output: Vec<Vec3>,
@@ -103,6 +105,7 @@ fn grid_items(data: &ShapeViewDataset, predictions: &[Prediction], per_category:
             target: p.target.clone(),
             template_key: p.template.clone(),
             image,
+            view_index: p.view,
             view,
             template: vec3s_from_flat(&p.undeformed),
             output: vec3s_from_flat(&p.deformed),

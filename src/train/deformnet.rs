@@ -175,12 +175,12 @@ pub type TrainReport = RunReport<Validation>;
 
 /// The figures of one step, read back to the host (weighted means over the devices' pieces),
 /// and of a `train` record of `metrics.jsonl` (means over `log_every` steps).
-#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct DeformFigures {
     pub loss: f64,
     pub chamfer: f64,
     /// The EMD term, when it is the loss (the Chamfer is then logged but not trained on).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub emd: Option<f64>,
     pub l1: f64,
     pub smoothness: f64,

@@ -17,6 +17,6 @@ pub use correspondences::CorrespondenceStore;
 pub use driver::{
     RecordKind, RunPolicy, RunReport, Schedule, StepFigures, StepOutcome, TrainTask, ValidationFigures, drive,
 };
-pub use run_dir::{MetricsLog, record_config};
+pub use run_dir::{MetricsLog, MetricsRecord, record_config};
 pub use session::{Session, Start};
 pub use validate::{CategoryValidation, Validation, validate};

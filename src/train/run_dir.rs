@@ -5,7 +5,10 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
+use serde::de::DeserializeOwned;
 use serde_json::Value;
+
+use super::driver::RecordKind;
 
 use crate::{CheckpointProblem, Error, Result};
 
@@ -112,6 +115,27 @@ impl MetricsLog {
         &self.path
     }
 
+    /// The records of `run_dir/metrics.jsonl` as the task's types: `F` the figures of a `train`
+    /// record ([`DeformFigures`](super::deformnet::DeformFigures), ...), `V` its validation. A
+    /// torn last line (a run killed while appending) is left out.
+    ///
+    /// # Errors
+    /// A missing or unreadable log, or a complete line that is not such a record.
+    pub fn read<F: DeserializeOwned, V: DeserializeOwned>(run_dir: &Path) -> Result<Vec<MetricsRecord<F, V>>> {
+        let path = run_dir.join(METRICS_FILE);
+        let text = std::fs::read_to_string(&path).map_err(|e| Error::io(&path, e))?;
+        let lines: Vec<&str> = text.lines().collect();
+        let mut records = Vec::with_capacity(lines.len());
+        for (i, line) in lines.iter().enumerate() {
+            match parse_record(line) {
+                Ok(r) => records.push(r),
+                Err(_) if i + 1 == lines.len() && !text.ends_with('\n') => {}
+                Err(e) => return Err(Error::format(&path, format!("line {}: {e}", i + 1))),
+            }
+        }
+        Ok(records)
+    }
+
     /// Appends one record (an object with a `step` field).
     pub fn append<R: Serialize>(&self, record: &R) -> Result<()> {
         let line = serde_json::to_string(record).map_err(|e| Error::serialization("a metrics record", e))?;
@@ -122,6 +146,47 @@ impl MetricsLog {
             .map_err(|e| Error::io(&self.path, e))?;
         writeln!(f, "{line}").map_err(|e| Error::io(&self.path, e))
     }
+}
+
+/// One record of a run's metrics log, read back ([`MetricsLog::read`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum MetricsRecord<F, V> {
+    /// The mean figures of the steps up to `step` since the record before.
+    Train {
+        step: u64,
+        figures: F,
+        learning_rate: f64,
+        steps_per_second: f64,
+    },
+    Validation {
+        step: u64,
+        validation: V,
+    },
+}
+
+fn parse_record<F: DeserializeOwned, V: DeserializeOwned>(line: &str) -> serde_json::Result<MetricsRecord<F, V>> {
+    #[derive(serde::Deserialize)]
+    struct Head {
+        step: u64,
+        kind: RecordKind,
+        #[serde(default)]
+        learning_rate: f64,
+        #[serde(default)]
+        steps_per_second: f64,
+    }
+    let value: Value = serde_json::from_str(line)?;
+    let head: Head = serde_json::from_value(value.clone())?;
+    Ok(match head.kind {
+        RecordKind::Train => MetricsRecord::Train {
+            step: head.step,
+            figures: serde_json::from_value(value)?,
+            learning_rate: head.learning_rate,
+            steps_per_second: head.steps_per_second,
+        },
+        RecordKind::Validation => {
+            MetricsRecord::Validation { step: head.step, validation: serde_json::from_value(value)? }
+        }
+    })
 }
 
 #[cfg(test)]
@@ -170,5 +235,37 @@ mod tests {
             text.ends_with("\"loss\":0.5,\"step\":30}\n") || text.ends_with("\"step\":30,\"loss\":0.5}\n"),
             "{text}"
         );
+    }
+
+    #[test]
+    fn records_read_back_typed_and_a_torn_last_line_is_left_out() {
+        #[derive(Debug, PartialEq, serde::Deserialize)]
+        struct Fig {
+            loss: f64,
+        }
+        #[derive(Debug, PartialEq, serde::Deserialize)]
+        struct Val {
+            chamfer: f64,
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let text = concat!(
+            r#"{"step":2,"kind":"train","loss":0.5,"learning_rate":0.1,"steps_per_second":3.0}"#,
+            "\n",
+            r#"{"step":2,"kind":"validation","chamfer":0.25,"items":4}"#,
+            "\n",
+            r#"{"step":4,"kind":"tra"#
+        );
+        std::fs::write(dir.path().join(METRICS_FILE), text).unwrap();
+        let records = MetricsLog::read::<Fig, Val>(dir.path()).unwrap();
+        assert_eq!(
+            records,
+            [
+                MetricsRecord::Train { step: 2, figures: Fig { loss: 0.5 }, learning_rate: 0.1, steps_per_second: 3.0 },
+                MetricsRecord::Validation { step: 2, validation: Val { chamfer: 0.25 } },
+            ]
+        );
+        std::fs::write(dir.path().join(METRICS_FILE), "{\"step\":1}\n{\"step\":2,\"kind\":\"train\"}\n").unwrap();
+        let e = MetricsLog::read::<Fig, Val>(dir.path()).unwrap_err().to_string();
+        assert!(e.contains("metrics.jsonl") && e.contains("line 1"), "{e}");
     }
 }

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use burn::prelude::*;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::Result;
 use crate::data::Category;
@@ -16,9 +16,10 @@ use crate::ops::ffd::ffd_displace_grid;
 use crate::ops::host::read_vec;
 
 /// Mean Chamfer of the output and of the undeformed template for one category.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct CategoryValidation {
-    pub category: &'static str,
+    /// Serialized as the category's name.
+    pub category: Category,
     pub chamfer: f64,
     pub template_chamfer: f64,
     pub ratio: f64,
@@ -27,7 +28,7 @@ pub struct CategoryValidation {
 
 /// The figures of one validation pass (Chamfer as the training loss measures it: squared
 /// distances, mean over each cloud's points, both directions summed).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Validation {
     pub chamfer: f64,
     pub template_chamfer: f64,
@@ -75,7 +76,7 @@ pub fn validate(
         .map(|&c| {
             let (o, t, n) = sums[c.index()];
             let (o, t) = (o / n as f64, t / n as f64);
-            CategoryValidation { category: c.name(), chamfer: o, template_chamfer: t, ratio: ratio(o, t), items: n }
+            CategoryValidation { category: c, chamfer: o, template_chamfer: t, ratio: ratio(o, t), items: n }
         })
         .collect();
     let items: usize = sums.iter().map(|s| s.2).sum();

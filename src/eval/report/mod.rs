@@ -101,21 +101,20 @@ pub struct TrainingCurves {
 impl TrainingCurves {
     /// The curves of `run`'s `metrics.jsonl`, if it has a readable one.
     pub fn read(run: &Path) -> Option<Self> {
-        let log = run.join("metrics.jsonl");
-        let text = std::fs::read_to_string(&log).ok()?;
-        let rows: Vec<serde_json::Value> = text.lines().filter_map(|l| serde_json::from_str(l).ok()).collect();
-        let series = |kind: &str, field: &str| -> Vec<(f64, f64)> {
-            rows.iter()
-                .filter(|r| r["kind"] == kind)
-                .filter_map(|r| Some((r["step"].as_f64()?, r[field].as_f64()?)))
-                .collect()
-        };
-        Some(TrainingCurves {
-            train: series("train", "chamfer"),
-            validation: series("validation", "chamfer"),
-            template: series("validation", "template_chamfer"),
-            log,
-        })
+        use crate::train::deformnet::DeformFigures;
+        use crate::train::run_dir::{METRICS_FILE, MetricsRecord};
+        let records = crate::train::MetricsLog::read::<DeformFigures, crate::train::Validation>(run).ok()?;
+        let (mut train, mut validation, mut template) = (Vec::new(), Vec::new(), Vec::new());
+        for r in records {
+            match r {
+                MetricsRecord::Train { step, figures, .. } => train.push((step as f64, figures.chamfer)),
+                MetricsRecord::Validation { step, validation: v } => {
+                    validation.push((step as f64, v.chamfer));
+                    template.push((step as f64, v.template_chamfer));
+                }
+            }
+        }
+        Some(TrainingCurves { train, validation, template, log: run.join(METRICS_FILE) })
     }
 }
 

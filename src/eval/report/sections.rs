@@ -4,9 +4,11 @@
 use std::path::Path;
 
 use super::EvalReport;
-use crate::eval::figures::{ChartText, GridRow, Panel, Series, line_chart, scatter_with_diagonal, visual_grid};
+use crate::eval::figures::{
+    ChartText, GridRow, Panel, Series, grid_captions, labelled_grid, line_chart, scatter_with_diagonal, visual_grid,
+};
 use crate::eval::reconstruction::GridItem;
-use crate::eval::results::Method;
+use crate::eval::results::{ItemResult, Method};
 use crate::eval::tables::paired_cd;
 use crate::io::write_png;
 use crate::{Error, Result};
@@ -48,6 +50,18 @@ pub(super) fn figures(report: &EvalReport, out: &Path) -> Result<String> {
     Ok(md)
 }
 
+/// A grid row's captions: the category, and the Chamfer distances of the template (Rtrv) and of
+/// Ours to the truth, as Table 1 measured them for that image.
+fn captions(g: &GridItem, results: &[ItemResult]) -> [String; 4] {
+    let cd = |method: Method| {
+        results
+            .iter()
+            .find(|r| r.method == method && r.target == g.target.id && r.view == g.view_index)
+            .map_or(f64::NAN, |r| r.metrics.cd)
+    };
+    grid_captions(g.category.name(), cd(Method::Rtrv), cd(Method::Ours))
+}
+
 fn names(items: &[GridItem]) -> String {
     items.iter().map(|g| format!("{} {}", g.category.name(), g.target.id)).collect::<Vec<_>>().join("; ")
 }
@@ -67,7 +81,8 @@ pub(super) fn grids(report: &EvalReport, out: &Path) -> Result<String> {
             panels: [Panel::Cloud(&g.template), Panel::Cloud(&g.output), Panel::Cloud(&g.truth)],
         })
         .collect();
-    write_png(out.join("visual_grid.png"), &visual_grid(&rows, 192)?)?;
+    let captions: Vec<[String; 4]> = items.iter().map(|g| captions(g, &report.results.items)).collect();
+    write_png(out.join("visual_grid.png"), &labelled_grid(&rows, &captions, 192)?)?;
     let mut md = format!(
         "\n![visual grid](visual_grid.png)\n\nVisual grid, one row per image ({}): the input, the retrieved template \
          (blue), Ours (orange), the ground truth (green), {sparse_points} points each, seen from the input's camera.\n",
