@@ -17,9 +17,16 @@
 //!   The main crate's sparse solvers for larger clouds live beside its callers, in
 //!   `deformnet::ops::emd`.
 //! - [`activation`]: LeakyReLU's input gradient, vectorized under every profile.
+//! - [`dispatch`]: which instruction set the kernels take. Runtime dispatch picks the widest
+//!   the CPU has; `DEFORMNET_KERNELS=avx2` forces the 8-lane (AVX2 + FMA) kernels on an
+//!   AVX-512 machine, so that one machine reports both paths (`auto` or unset: the widest; any
+//!   other value is an error from [`dispatch::kernel_choice`]).
+//! - [`peak`]: the machine's peak f32 FMA rate per instruction set, on one core or all.
 
 #![warn(missing_docs)]
 
 pub mod activation;
 pub mod assignment;
 pub mod conv;
+pub mod dispatch;
+pub mod peak;

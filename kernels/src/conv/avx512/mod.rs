@@ -16,9 +16,10 @@ pub(super) use weight_grad::weight_grad_item;
 /// Off in tests that check the 8-lane path on a CPU that has AVX-512.
 static ALLOWED: AtomicBool = AtomicBool::new(true);
 
-/// Whether the kernels take the AVX-512 path (the CPU has it and tests have not turned it off).
+/// Whether the kernels take the AVX-512 path: the CPU has it, `DEFORMNET_KERNELS` does not ask
+/// for the 8-lane blocks ([`crate::dispatch`]) and tests have not turned it off.
 pub(super) fn available() -> bool {
-    ALLOWED.load(Ordering::Relaxed) && std::arch::is_x86_feature_detected!("avx512f")
+    ALLOWED.load(Ordering::Relaxed) && crate::dispatch::conv_kernels() == Some(crate::dispatch::InstructionSet::Avx512)
 }
 
 /// Turns the AVX-512 path off (or back on) for the whole process.
