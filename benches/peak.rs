@@ -8,6 +8,8 @@
 //! peak of the instruction set the convolution kernels run on (`DEFORMNET_KERNELS=avx2` forces
 //! the 8-lane kernels on an AVX-512 machine). `-- --no-timing` prints peaks and counts only.
 
+// The shared timer; this bench takes no case filter, so the filter half of the file is unused here.
+#[allow(dead_code)]
 #[path = "ops/timing.rs"]
 mod timing;
 
