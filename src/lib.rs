@@ -23,6 +23,11 @@
 //! jobs report through) and [`backend`] (which burn [`Device`](burn::tensor::Device) to run on; the
 //! library takes a `&Device`, only the binary picks one).
 
+// Numeric code throughout: `!(x > 0.0)` is how a check rejects NaN as well, counted loops index
+// several arrays (or fixed-size accumulators) at once, and a few tuples of tensors are clearest
+// spelled out.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::type_complexity)]
+
 pub mod backend;
 pub mod data;
 pub mod error;

@@ -47,6 +47,37 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     let model = a.model.locate()?;
     let reconstructor = Reconstructor::load(&model.path, &device)?;
     let bar = Bar::new();
+    let (index, cache) = demo_data(&a, &reconstructor, &bar)?;
+    let (rows, sheets) = reconstruct_all(&a, &reconstructor, &index, &cache, &device, &bar)?;
+    let mean = print_table(&rows);
+    write_contact_sheet(&a.out.join("contact_sheet.png"), &sheets)?;
+    let n = rows.len() as f64;
+    let fscore_1 = |pick: fn(&Row) -> &PointMetrics| rows.iter().map(|r| pick(r).fscore_1).sum::<f64>() / n;
+    let json = serde_json::json!({
+        "model": model.path.display().to_string(),
+        "seed": a.seed,
+        "images": rows.iter().map(|r| r.4.clone()).collect::<Vec<_>>(),
+        "mean": {
+            "rtrv": { "cd": mean[0], "emd": mean[2], "fscore_1": fscore_1(|r| &r.3) },
+            "ours": { "cd": mean[1], "emd": mean[3], "fscore_1": fscore_1(|r| &r.2) },
+            "ours_over_rtrv_cd": mean[1] / mean[0],
+        },
+        "seconds": started.elapsed().as_secs_f64(),
+    });
+    let summary_path = a.out.join("summary.json");
+    io::write_json(&summary_path, &json, "the demo summary")?;
+    eprintln!(
+        "wrote {}, {} and one folder per image under {} in {:.1} s",
+        summary_path.display(),
+        a.out.join("contact_sheet.png").display(),
+        a.out.join("images").display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// New synthetic shapes (4 views each) and their cache, prepared as the model's bundle says.
+fn demo_data(a: &DemoArgs, reconstructor: &Reconstructor, bar: &Bar) -> Result<(ShapeIndex, ShapeCache)> {
     let config = SynthConfig {
         per_category: a.per_category.max(1),
         views: 4,
@@ -54,19 +85,29 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         overwrite: true,
         ..Default::default()
     };
-    let data_dir = a.out.join("data");
-    let summary = write_synthetic(&data_dir, &config, &bar)?;
+    let summary = write_synthetic(a.out.join("data"), &config, bar)?;
     bar.finish();
     let options = IndexOptions { require_renderings: true, ..IndexOptions::default() };
-    let index = ShapeIndex::scan(&summary.roots, &options, &bar)?;
-    let cache = ShapeCache::create(a.out.join("cache"), &reconstructor.config().prepare, ExistingFiles::Reuse)
-        .or_else(|_| {
-            ShapeCache::create(a.out.join("cache"), &reconstructor.config().prepare, ExistingFiles::Rebuild)
-        })?;
-    prepare_cache(&index, &cache, ExistingFiles::Reuse, &bar)?;
+    let index = ShapeIndex::scan(&summary.roots, &options, bar)?;
+    let prepare = &reconstructor.config().prepare;
+    let cache = ShapeCache::create(a.out.join("cache"), prepare, ExistingFiles::Reuse)
+        .or_else(|_| ShapeCache::create(a.out.join("cache"), prepare, ExistingFiles::Rebuild))?;
+    prepare_cache(&index, &cache, ExistingFiles::Reuse, bar)?;
     bar.finish();
-    let sparse = reconstructor.config().prepare.sparse_points;
+    Ok((index, cache))
+}
 
+/// Reconstructs every shape from its first view, measures Ours and Rtrv against its samples,
+/// and writes its folder; the rows and the first preview of each.
+fn reconstruct_all(
+    a: &DemoArgs,
+    reconstructor: &Reconstructor,
+    index: &ShapeIndex,
+    cache: &ShapeCache,
+    device: &burn::tensor::Device,
+    bar: &Bar,
+) -> Result<(Vec<Row>, Vec<RgbaImage>)> {
+    let sparse = reconstructor.config().prepare.sparse_points;
     let mut rows: Vec<Row> = Vec::new();
     let mut sheets: Vec<RgbaImage> = Vec::new();
     bar.start("reconstruct", index.len() as u64);
@@ -81,15 +122,15 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         let ms = t.elapsed().as_secs_f64() * 1e3;
         let truth = vec3s_from_flat(&cache.read_points(&record.key, SampleSet::Sparse)?);
         let r = &result.reconstructions[0];
-        let ours = point_metrics(&r.points, &truth, &device)?;
-        let rtrv = point_metrics(&r.template_points, &truth, &device)?;
+        let ours = point_metrics(&r.points, &truth, device)?;
+        let rtrv = point_metrics(&r.template_points, &truth, device)?;
         let dir = a.out.join("images").join(format!("{}-{}", record.key.category.name(), record.key.id));
         let cd = KnownCd { template: rtrv.cd, result: ours.cd };
         let (mut json, previews) =
-            write_result(&dir, &input, &result, &reconstructor, &renderings.views()[view], Some(cd))?;
+            write_result(&dir, &input, &result, reconstructor, &renderings.views()[view], Some(cd))?;
         json["target"] = record.key.id.clone().into();
-        json["ours"] = serde_json::to_value(ours).unwrap_or_default();
-        json["rtrv"] = serde_json::to_value(rtrv).unwrap_or_default();
+        json["ours"] = serde_json::to_value(ours).map_err(|e| Error::serialization("Ours' metrics", e))?;
+        json["rtrv"] = serde_json::to_value(rtrv).map_err(|e| Error::serialization("Rtrv's metrics", e))?;
         json["reconstruct_ms"] = ms.into();
         sheets.extend(previews.into_iter().take(1));
         rows.push((record.key.clone(), result.category, ours, rtrv, json));
@@ -99,13 +140,17 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
     if rows.is_empty() {
         return Err(Error::InvalidArgument("the demo dataset has no renderings".into()));
     }
+    Ok((rows, sheets))
+}
 
+/// Prints one line per image and the means; the means (CD Rtrv, CD Ours, EMD Rtrv, EMD Ours).
+fn print_table(rows: &[Row]) -> [f64; 4] {
     println!(
         "{:<9} {:<34} {:<9} {:>9} {:>9} {:>9} {:>9}",
         "category", "shape", "found", "CD Rtrv", "CD Ours", "EMD Rtrv", "EMD Ours"
     );
     let mut sum = [0.0f64; 4];
-    for (key, category, ours, rtrv, _) in &rows {
+    for (key, category, ours, rtrv, _) in rows {
         println!(
             "{:<9} {:<34} {:<9} {:>9.4} {:>9.4} {:>9.4} {:>9.4}",
             key.category.name(),
@@ -128,34 +173,15 @@ pub fn run(global: &GlobalArgs, a: DemoArgs) -> Result<()> {
         mean[1] / mean[0],
         mean[3] / mean[2]
     );
+    mean
+}
 
-    // All previews stacked: input, retrieved template, reconstruction.
+/// All previews stacked (input, retrieved template, reconstruction), under one header band.
+fn write_contact_sheet(path: &std::path::Path, sheets: &[RgbaImage]) -> Result<()> {
     let (w, h) = (sheets[0].width(), sheets[0].height());
     let mut contact = RgbaImage::from_pixel(w, h * sheets.len() as u32, image::Rgba([255, 255, 255, 255]));
     for (i, s) in sheets.iter().enumerate() {
         image::imageops::overlay(&mut contact, s, 0, i64::from(h) * i as i64);
     }
-    write_png(&a.out.join("contact_sheet.png"), &deformnet::render::label::with_headers(&contact, &PREVIEW_HEADERS)?)?;
-    let fscore_1 = |pick: fn(&Row) -> &PointMetrics| rows.iter().map(|r| pick(r).fscore_1).sum::<f64>() / n;
-    let json = serde_json::json!({
-        "model": model.path.display().to_string(),
-        "seed": a.seed,
-        "images": rows.iter().map(|r| r.4.clone()).collect::<Vec<_>>(),
-        "mean": {
-            "rtrv": { "cd": mean[0], "emd": mean[2], "fscore_1": fscore_1(|r| &r.3) },
-            "ours": { "cd": mean[1], "emd": mean[3], "fscore_1": fscore_1(|r| &r.2) },
-            "ours_over_rtrv_cd": mean[1] / mean[0],
-        },
-        "seconds": started.elapsed().as_secs_f64(),
-    });
-    let summary_path = a.out.join("summary.json");
-    io::write_atomic_bytes(&summary_path, serde_json::to_string_pretty(&json).unwrap_or_default().as_bytes())?;
-    eprintln!(
-        "wrote {}, {} and one folder per image under {} in {:.1} s",
-        summary_path.display(),
-        a.out.join("contact_sheet.png").display(),
-        a.out.join("images").display(),
-        started.elapsed().as_secs_f64()
-    );
-    Ok(())
+    write_png(path, &deformnet::render::label::with_headers(&contact, &PREVIEW_HEADERS)?)
 }

@@ -160,7 +160,7 @@ pub fn write_result(
         let template_mesh = reconstructor.template_mesh(&r.template)?;
         let captions = preview_captions(result, r, truth_cd.filter(|_| k == 0));
         let row = preview_row(input, &template_mesh, &r.mesh, view, &captions)?;
-        write_png(&dir.join(format!("preview{suffix}.png")), &with_headers(&row, &PREVIEW_HEADERS)?)?;
+        write_png(dir.join(format!("preview{suffix}.png")), &with_headers(&row, &PREVIEW_HEADERS)?)?;
         previews.push(row);
         outputs.push(serde_json::json!({
             "template": { "category": r.template.category.name(), "id": r.template.id, "distance": r.distance },

@@ -37,7 +37,7 @@ pub fn scan_rendered(
 
 /// Every `n`-th record so that about `count` remain; on records sorted by category (as an
 /// index's are) they spread over the categories.
-pub fn spread<'a>(records: Vec<&'a ShapeRecord>, count: usize) -> Vec<&'a ShapeRecord> {
+pub fn spread(records: Vec<&ShapeRecord>, count: usize) -> Vec<&ShapeRecord> {
     let stride = records.len().div_ceil(count.max(1)).max(1);
     records.into_iter().step_by(stride).collect()
 }

@@ -167,7 +167,7 @@ impl Normalization {
     }
 
     fn validate(&self) -> Result<()> {
-        if !(self.scale.is_finite() && self.scale > 0.0) || !self.offset.iter().all(|o| o.is_finite()) {
+        if !self.scale.is_finite() || self.scale <= 0.0 || !self.offset.iter().all(|o| o.is_finite()) {
             return Err(Error::InvalidArgument(format!(
                 "a normalization needs a finite positive scale and a finite offset, got scale {}, offset {:?}",
                 self.scale, self.offset

@@ -31,7 +31,7 @@ impl PointCloud {
 
     /// Builds a cloud from a flat `[x0, y0, z0, x1, ...]` slice.
     pub fn from_flat(flat: &[f32]) -> Result<Self> {
-        if flat.len() % 3 != 0 {
+        if !flat.len().is_multiple_of(3) {
             return Err(Error::Geometry(format!(
                 "a flat point array needs a multiple of 3 values, got {}",
                 flat.len()

@@ -18,10 +18,10 @@ pub struct VoxelGrid {
 impl VoxelGrid {
     /// An empty grid of `dims` cells over `translate + [0, scale]^3`.
     pub fn new(dims: [usize; 3], translate: Vec3, scale: f32) -> Result<Self> {
-        if dims.iter().any(|&d| d == 0) {
+        if dims.contains(&0) {
             return Err(Error::Geometry(format!("voxel grid dims must be positive, got {dims:?}")));
         }
-        if !(scale.is_finite() && scale > 0.0) || !translate.iter().all(|t| t.is_finite()) {
+        if !scale.is_finite() || scale <= 0.0 || !translate.iter().all(|t| t.is_finite()) {
             return Err(Error::Geometry(format!(
                 "voxel grid needs a finite positive scale and finite translate, got scale {scale}, translate {translate:?}"
             )));

@@ -135,7 +135,7 @@ fn numbers<T: std::str::FromStr>(values: &[&str], n: usize, key: &str) -> std::r
 
 /// Expands `(value, count)` pairs into exactly `total` voxels, in file order.
 fn decode_runs(data: &[u8], total: usize) -> std::result::Result<Vec<bool>, String> {
-    if data.len() % 2 != 0 {
+    if !data.len().is_multiple_of(2) {
         return Err(format!("binvox data has {} bytes, not whole (value, count) pairs (truncated?)", data.len()));
     }
     // Count first, so a header with huge dims cannot make us allocate before the data agrees.

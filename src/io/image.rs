@@ -66,10 +66,10 @@ pub fn write_png(path: impl AsRef<Path>, image: &RgbaImage) -> Result<()> {
 /// Compositing happens before resizing, so hidden colours of transparent pixels never
 /// bleed into the result.
 pub fn load_image_rgb(path: impl AsRef<Path>, options: &ImageOptions) -> Result<RgbImage> {
-    if let Some((w, h)) = options.size {
-        if w == 0 || h == 0 {
-            return Err(Error::InvalidArgument(format!("image size must be positive, got {w} x {h}")));
-        }
+    if let Some((w, h)) = options.size
+        && (w == 0 || h == 0)
+    {
+        return Err(Error::InvalidArgument(format!("image size must be positive, got {w} x {h}")));
     }
     let rgba = load_image_rgba(path)?;
     let rgb = composite(&rgba, options.background);

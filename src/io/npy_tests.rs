@@ -57,7 +57,7 @@ fn f32_round_trip_is_exact() {
 /// A `.npy` file written out by hand: version 1.0 header padded to 64 bytes.
 fn npy_bytes(header: &str, data: &[u8]) -> Vec<u8> {
     let mut h = header.to_string();
-    while (10 + h.len() + 1) % 64 != 0 {
+    while !(10 + h.len() + 1).is_multiple_of(64) {
         h.push(' ');
     }
     h.push('\n');

@@ -63,13 +63,7 @@ pub fn read_obj_with(path: impl AsRef<Path>, options: &ObjOptions) -> Result<Obj
 /// Runs tobj on the filtered text. The outer error is a format message, the inner one
 /// comes from validating the mesh.
 fn parse_with_tobj(text: &str, scan: &Scan) -> std::result::Result<Result<TriMesh>, String> {
-    let options = tobj::LoadOptions {
-        triangulate: true,
-        single_index: false,
-        ignore_points: true,
-        ignore_lines: true,
-        ..Default::default()
-    };
+    let options = tobj::LoadOptions { triangulate: true, single_index: false, ignore_points: true, ignore_lines: true };
     let mut reader = scan.filtered.as_bytes();
     let (models, _) = tobj::load_obj_buf(&mut reader, &options, |_| Err(tobj::LoadError::OpenFileFailed))
         .map_err(|e| obj_scan::explain(text, scan.vertex_count, e))?;

@@ -50,11 +50,11 @@ fn configs_that_do_not_fit_together_are_refused() {
     let device = Device::flex();
     let mut strides = DeformNetConfig::small();
     strides.voxel_strides = vec![2, 2, 1];
-    let e = strides.init(&device).err().expect("an error").to_string();
+    let e = strides.init(&device).expect_err("an error").to_string();
     assert!(e.contains("voxel strides") && e.contains("8^3"), "{e}");
     let mut skips = DeformNetConfig::small();
     skips.decoder_channels = vec![16, 8, 4];
-    let e = skips.init(&device).err().expect("an error").to_string();
+    let e = skips.init(&device).expect_err("an error").to_string();
     assert!(e.contains("skips"), "{e}");
     let mut feature = DeformNetConfig::small();
     feature.image_feature = 0;

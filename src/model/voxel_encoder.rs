@@ -55,7 +55,7 @@ impl VoxelEncoderConfig {
                 self.channels, self.strides
             ));
         }
-        if self.channels.contains(&0) || self.strides.contains(&0) || self.kernel_size % 2 == 0 {
+        if self.channels.contains(&0) || self.strides.contains(&0) || self.kernel_size.is_multiple_of(2) {
             return bad(format!(
                 "channels {:?} and strides {:?} must be positive, kernel size {} odd",
                 self.channels, self.strides, self.kernel_size

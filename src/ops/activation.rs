@@ -164,7 +164,7 @@ mod tests {
             g_ours.assert_approx_eq::<f32>(&g_theirs, Default::default());
             // The test means something only if both signs and zeros occur.
             let xs = x.into_data().to_vec::<f32>().expect("f32 values");
-            assert!(xs.iter().any(|&v| v == 0.0) && xs.iter().any(|&v| v < 0.0) && xs.iter().any(|&v| v > 0.0));
+            assert!(xs.contains(&0.0) && xs.iter().any(|&v| v < 0.0) && xs.iter().any(|&v| v > 0.0));
         }
     }
 }

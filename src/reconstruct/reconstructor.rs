@@ -104,7 +104,7 @@ pub struct Reconstructor {
 }
 
 impl Reconstructor {
-    /// Loads the bundle in `dir` (see [`bundle`](super::bundle)) onto `device`.
+    /// Loads the bundle in `dir` (as [`export_bundle`](super::export_bundle) writes it) onto `device`.
     ///
     /// # Errors
     /// A missing or foreign file of the bundle, weights that do not fit its config, or an index

@@ -26,6 +26,8 @@ pub fn render_points_with(
 ) -> RgbaImage {
     let s = options.samples();
     let cam = camera.upscaled(s);
+    // max/min, not clamp: a NaN radius becomes 0.5 instead of staying NaN.
+    #[allow(clippy::manual_clamp)]
     let r = radius_px.max(0.5).min(MAX_POINT_RADIUS_PX) * s as f32;
     let mut target = Target::new(cam.width(), cam.height());
     let (w, h) = (cam.width() as f32, cam.height() as f32);

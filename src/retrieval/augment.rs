@@ -86,7 +86,9 @@ impl Backdrop {
                 let (a, b) = (f(a), f(b));
                 std::array::from_fn(|k| a[k] + (b[k] - a[k]) * t)
             }
-            Backdrop::Checker(a, b, cell) => f(if ((x / cell.max(1)) + (y / cell.max(1))) % 2 == 0 { a } else { b }),
+            Backdrop::Checker(a, b, cell) => {
+                f(if ((x / cell.max(1)) + (y / cell.max(1))).is_multiple_of(2) { a } else { b })
+            }
             Backdrop::Noise { seed, cell } => {
                 let (gx, gy) = (x as f32 / cell.max(1) as f32, y as f32 / cell.max(1) as f32);
                 let (i, j) = (gx.floor() as u64, gy.floor() as u64);

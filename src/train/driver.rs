@@ -5,7 +5,7 @@
 //! The rules, the same for every task:
 //! - **Fresh or resume.** A fresh start refuses a folder that holds a run
 //!   ([`Error::AlreadyExists`]). Both record the task's config in `config.json` and, on resume,
-//!   check it field by field ([`record_config`]). A resume loads the newest checkpoint that loads,
+//!   check it field by field ([`record_config`](super::record_config)). A resume loads the newest checkpoint that loads,
 //!   falling back past damaged ones ([`CheckpointStore::load_latest`]).
 //! - **The metrics log** (`metrics.jsonl`): a `train` record of the mean figures every `log_every`
 //!   steps and a `validation` record per validation, cut back to the resumed step on resume.
@@ -249,9 +249,14 @@ pub fn drive<T: TrainTask>(
             log_train(&mut window, state.step, rate, &metrics, progress)?;
         }
         let validate_now = policy.validate_every > 0 && state.step % policy.validate_every as u64 == 0;
-        let validated = (validate_now || (done && state.step >= total_steps))
-            && validate_and_record(task, &model, &mut state, &metrics, &mut report, progress)?
-            && validate_now;
+        let at_total = done && state.step >= total_steps;
+        let validated = if validate_now || at_total {
+            validate_and_record(task, &model, &mut state, &metrics, &mut report, progress)?
+        } else {
+            false
+        };
+        // A scheduled validation gets its checkpoint (so that the best step has one).
+        let validated = validated && validate_now;
         let checkpoint_now = policy.checkpoint_every > 0 && state.step % policy.checkpoint_every as u64 == 0;
         if checkpoint_now || validated || done {
             save(task, run, &store, (&model, &optimizer, &schedule), &state)?;

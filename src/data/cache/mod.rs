@@ -12,7 +12,7 @@
 //! | `voxel_box` | `[4]` | the grid's `translate` (3) and `scale`, as in binvox |
 //! | `ffd_box` | `[2, 3]` | min and max corner of the FFD lattice (the box of `points`) |
 //! | `ffd_basis` | `[S, C]` | Bernstein basis of `points` in that lattice, `C = 64` for degree 3 |
-//! | `norm_unit_diagonal`, `norm_unit_cube`, `norm_hemisphere` | `[4]` | `scale`, `offset` (3) of each [`Normalization`] of the mesh |
+//! | `norm_unit_diagonal`, `norm_unit_cube`, `norm_hemisphere` | `[4]` | `scale`, `offset` (3) of each [`Normalization`](crate::geometry::Normalization) of the mesh |
 //! | `meta` | `[2]` | format version, voxel source (0 binvox, 1 voxelized from the mesh) |
 
 mod entry;

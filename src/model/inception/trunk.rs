@@ -80,7 +80,7 @@ impl InceptionTrunkConfig {
             self.stages.iter().flatten().all(|w| {
                 [w.ones, w.threes_reduce, w.threes, w.fives_reduce, w.fives, w.pool_proj].iter().all(|&c| c > 0)
             });
-        if self.input_size < 8 || self.stem_kernel % 2 == 0 || self.stem_channels.contains(&0) || !widths_ok {
+        if self.input_size < 8 || self.stem_kernel.is_multiple_of(2) || self.stem_channels.contains(&0) || !widths_ok {
             return Err(crate::Error::InvalidArgument(format!(
                 "inception trunk needs an input of at least 8 px, an odd stem kernel and positive widths, got {self:?}"
             )));

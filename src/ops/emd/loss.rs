@@ -274,14 +274,14 @@ mod tests {
         let mut y = random_cloud(5, 22);
         y[2] = x[2];
         let identity = vec![(0..5).collect::<Vec<usize>>()];
-        let pred = tensor_f64(flat(&[x.clone()]), 1, 5, &d).require_grad();
+        let pred = tensor_f64(flat(std::slice::from_ref(&x)), 1, 5, &d).require_grad();
         let target = tensor_f64(flat(&[y]), 1, 5, &d).require_grad();
         let loss = emd_loss(pred.clone(), target, index_tensor(&identity, &d), BatchReduction::Mean).unwrap();
         let g = pred.grad(&loss.backward()).unwrap().try_into_vec_as::<f64>().unwrap();
         assert!(g.iter().all(|v| v.is_finite()), "{g:?}");
         assert_eq!(&g[6..9], &[0.0, 0.0, 0.0]);
         // Identical clouds: loss 0, gradient 0.
-        let pred = tensor_f64(flat(&[x.clone()]), 1, 5, &d).require_grad();
+        let pred = tensor_f64(flat(std::slice::from_ref(&x)), 1, 5, &d).require_grad();
         let loss =
             emd_loss(pred.clone(), tensor_f64(flat(&[x]), 1, 5, &d), index_tensor(&identity, &d), BatchReduction::Sum)
                 .unwrap();
