@@ -218,3 +218,93 @@ fn a_safetensors_bundle_reconstructs_the_same() {
     let e = Reconstructor::load(&copy, &device).err().unwrap().to_string();
     assert!(e.contains(BUNDLE_SAFETENSORS_FILE), "{e}");
 }
+
+/// Two processes reconstructing different images of the same name into one folder at once both
+/// succeed, and the image's folder holds one process's result whole (its points equal those of
+/// that image reconstructed alone), never a mix of the two.
+#[test]
+fn concurrent_runs_into_one_folder_never_mix_a_result() {
+    let dir = tempfile::tempdir().unwrap();
+    let chair = chair_rendering(dir.path());
+    let car_config =
+        SynthConfig { per_category: 1, views: 1, seed: 5, categories: vec![Category::Car], ..SynthConfig::default() };
+    let summary = write_synthetic(dir.path().join("cars"), &car_config, &NoProgress).unwrap();
+    let root = summary.roots.renderings.unwrap().join(Category::Car.synset());
+    let car = std::fs::read_dir(&root).unwrap().flatten().next().unwrap().path().join("rendering").join("00.png");
+    // The same file name for both, in two folders.
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    for (d, src) in [(&a, &chair), (&b, &car)] {
+        std::fs::create_dir_all(d).unwrap();
+        std::fs::copy(src, d.join("shape.png")).unwrap();
+    }
+    let args = |image: &Path, out: &Path| {
+        let model = shipped();
+        let (image, out) = (image.to_str().unwrap().to_string(), out.to_str().unwrap().to_string());
+        vec![
+            "reconstruct".to_string(),
+            "--model".into(),
+            model.to_str().unwrap().into(),
+            "--image".into(),
+            image,
+            "--out".into(),
+            out,
+        ]
+    };
+    let alone: Vec<Vec<u8>> = [&a, &b]
+        .iter()
+        .map(|d| {
+            let out = d.join("alone");
+            let o = deformnet(&args(&d.join("shape.png"), &out).iter().map(String::as_str).collect::<Vec<_>>());
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            std::fs::read(out.join("shape").join("points.ply")).unwrap()
+        })
+        .collect();
+    assert_ne!(alone[0], alone[1]);
+    let shared = dir.path().join("shared");
+    for _ in 0..3 {
+        let spawn = |d: &Path| {
+            std::process::Command::new(env!("CARGO_BIN_EXE_deformnet"))
+                .args(args(&d.join("shape.png"), &shared))
+                .env("XDG_RUNTIME_DIR", std::env::temp_dir())
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .unwrap()
+        };
+        let (pa, pb) = (spawn(&a), spawn(&b));
+        for p in [pa, pb] {
+            let o = p.wait_with_output().unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        }
+        let folder = shared.join("shape");
+        let summary: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(folder.join("summary.json")).unwrap()).unwrap();
+        let from_a = summary["image"].as_str().unwrap().contains("/a/");
+        let points = std::fs::read(folder.join("points.ply")).unwrap();
+        assert_eq!(points, alone[if from_a { 0 } else { 1 }], "points.ply is the result summary.json names");
+        let leftovers: Vec<_> = std::fs::read_dir(&shared)
+            .unwrap()
+            .flatten()
+            .filter(|e| e.file_name().to_string_lossy().starts_with(".partial-"))
+            .collect();
+        assert!(leftovers.is_empty(), "{leftovers:?}");
+    }
+}
+
+/// A run whose only image is corrupt fails naming it and writes nothing: no image folder, no
+/// hidden partial folder, no summary.
+#[test]
+fn a_failed_run_leaves_its_output_folder_empty() {
+    let dir = tempfile::tempdir().unwrap();
+    let corrupt = dir.path().join("broken.png");
+    std::fs::write(&corrupt, b"\x89PNG\r\n\x1a\ntruncated").unwrap();
+    let out = dir.path().join("out");
+    let model = shipped();
+    let args = ["reconstruct", "--model", model.to_str().unwrap(), "--image", corrupt.to_str().unwrap()];
+    let o = deformnet(&[&args[..], &["--out", out.to_str().unwrap()]].concat());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success() && err.contains("broken.png") && err.contains("1 of 1 images failed"), "{err}");
+    let left: Vec<_> =
+        std::fs::read_dir(&out).map(|d| d.flatten().map(|e| e.file_name()).collect()).unwrap_or_default();
+    assert!(left.is_empty(), "{left:?}");
+}

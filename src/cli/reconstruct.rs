@@ -180,6 +180,37 @@ pub fn write_result(
     Ok((summary, previews))
 }
 
+/// Writes one image's folder `out/stem` whole: `write` fills a hidden folder beside it (and its
+/// `summary.json` is added), which is then renamed into place. A failed image leaves nothing, and
+/// two processes writing the same image never mix their files: the last rename wins.
+fn write_image_folder(
+    out: &Path,
+    stem: &str,
+    write: impl FnOnce(&Path) -> Result<serde_json::Value>,
+) -> Result<serde_json::Value> {
+    std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
+    let partial =
+        tempfile::Builder::new().prefix(&format!(".partial-{stem}-")).tempdir_in(out).map_err(|e| Error::io(out, e))?;
+    let json = write(partial.path())?;
+    io::write_json(partial.path().join("summary.json"), &json, "an image's summary")?;
+    let target = out.join(stem);
+    if target.exists() {
+        std::fs::remove_dir_all(&target).map_err(|e| Error::io(&target, e))?;
+    }
+    let partial = partial.keep();
+    // Another process may rename its folder in between: then take its place again.
+    let mut attempts = 0;
+    while let Err(e) = std::fs::rename(&partial, &target) {
+        attempts += 1;
+        if attempts >= 3 || !target.exists() {
+            let _ = std::fs::remove_dir_all(&partial);
+            return Err(Error::io(&target, e));
+        }
+        std::fs::remove_dir_all(&target).map_err(|e| Error::io(&target, e))?;
+    }
+    Ok(json)
+}
+
 pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
     let start = Instant::now();
     let images = collect_images(&a.image)?;
@@ -192,16 +223,16 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
     let load_ms = start.elapsed().as_secs_f64() * 1e3;
     let options = ReconstructOptions { category: a.category, templates: a.k, points: a.points, deform: !a.no_deform };
     let mut summaries = Vec::new();
-    let mut failures = 0;
+    let mut failures: Vec<serde_json::Value> = Vec::new();
     for path in &images {
         let stem = path.file_stem().and_then(|s| s.to_str()).unwrap_or("image").to_string();
         let t = Instant::now();
-        let outcome = load_input(path, a.mask.as_deref()).and_then(|(input, mask)| {
+        let outcome = write_image_folder(&a.out, &stem, |dir| {
+            let (input, mask) = load_input(path, a.mask.as_deref())?;
             let result = reconstructor.reconstruct(&input, &options)?;
-            let (mut json, _) =
-                write_result(&a.out.join(&stem), &input, &result, &reconstructor, &default_view(), None)?;
+            let (mut json, _) = write_result(dir, &input, &result, &reconstructor, &default_view(), None)?;
             json["image"] = path.display().to_string().into();
-            json["mask"] = serde_json::to_value(mask).unwrap_or_default();
+            json["mask"] = serde_json::to_value(mask).map_err(|e| Error::serialization("the mask source", e))?;
             json["total_ms"] = (t.elapsed().as_secs_f64() * 1e3).into();
             Ok(json)
         });
@@ -209,30 +240,29 @@ pub fn run(global: &GlobalArgs, a: ReconstructArgs) -> Result<()> {
             Ok(json) => {
                 let r = &json["reconstructions"][0]["template"];
                 println!("{}: {} from template {}", path.display(), json["category"], r["id"]);
-                io::write_atomic_bytes(a.out.join(&stem).join("summary.json"), json.to_string().as_bytes())?;
                 summaries.push(json);
             }
             Err(e) => {
                 eprintln!("error: {e}");
-                failures += 1;
+                failures.push(serde_json::json!({ "image": path.display().to_string(), "error": e.to_string() }));
             }
         }
     }
-    let total = serde_json::json!({
-        "model": model.path.display().to_string(),
-        "model_source": model.source,
-        "model_load_ms": load_ms,
-        "images": summaries,
-        "failed": failures,
-        "seconds": start.elapsed().as_secs_f64(),
-    });
-    std::fs::create_dir_all(&a.out).map_err(|e| Error::io(&a.out, e))?;
-    io::write_atomic_bytes(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&total).unwrap_or_default().as_bytes(),
-    )?;
-    if failures > 0 {
-        return Err(Error::InvalidArgument(format!("{failures} of {} images failed (see above)", images.len())));
+    // A run whose every image failed leaves the output folder as it was.
+    if !summaries.is_empty() {
+        let total = serde_json::json!({
+            "model": model.path.display().to_string(),
+            "model_source": model.source,
+            "model_load_ms": load_ms,
+            "images": summaries,
+            "failed": failures,
+            "seconds": start.elapsed().as_secs_f64(),
+        });
+        io::write_json(a.out.join("summary.json"), &total, "the reconstruction summary")?;
+    }
+    if let Some(first) = failures.first() {
+        let first = first["error"].as_str().unwrap_or_default().to_string();
+        return Err(Error::ItemsFailed { what: "images", failed: failures.len(), total: images.len(), first });
     }
     Ok(())
 }
