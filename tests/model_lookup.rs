@@ -160,3 +160,16 @@ fn retrieve_defaults_to_the_model_bundle() {
     assert_eq!(by_default["hits"].as_array().unwrap().len(), 3);
     assert_eq!(by_default["hits"], named["hits"]);
 }
+
+/// A `DEFORMNET_KERNELS` value the kernels do not know stops the command before it runs, with
+/// the choices in the message (the kernels alone would only warn and take the default).
+#[test]
+fn an_unknown_kernel_choice_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = deformnet_in(dir.path(), dir.path(), &["info"], &[("DEFORMNET_KERNELS", Path::new("avx-512"))]);
+    let (_, stderr) = text(&out);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("avx-512") && stderr.contains("auto") && stderr.contains("avx2"), "{stderr}");
+    let ok = deformnet_in(dir.path(), dir.path(), &["model", "where"], &[("DEFORMNET_KERNELS", Path::new("avx2"))]);
+    assert!(ok.status.success(), "{}", text(&ok).1);
+}

@@ -112,6 +112,11 @@ pub enum Command {
 
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The kernels read DEFORMNET_KERNELS themselves and would only warn: refuse a bad value here.
+    if let Err(e) = deformnet_kernels::dispatch::kernel_choice() {
+        eprintln!("error: {e}");
+        return ExitCode::from(2);
+    }
     let result = match cli.command {
         Command::Info(a) => info::run(&cli.global, a),
         Command::Sample(a) => geometry::sample(&cli.global, a),
