@@ -23,8 +23,10 @@ pub enum BackendKind {
 }
 
 impl BackendKind {
+    /// Every backend, in `--backend` listing order.
     pub const ALL: [BackendKind; 3] = [BackendKind::NdArray, BackendKind::Flex, BackendKind::Wgpu];
 
+    /// The backend's `--backend` name.
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::NdArray => "ndarray",
@@ -53,9 +55,11 @@ impl FromStr for BackendKind {
 /// What wgpu reports about one adapter.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct AdapterInfo {
+    /// The adapter's name.
     pub name: String,
     /// Driver name, e.g. `llvmpipe` for Mesa's lavapipe.
     pub driver: String,
+    /// The driver's version or details.
     pub driver_info: String,
     /// `DiscreteGpu`, `IntegratedGpu`, `VirtualGpu`, `Cpu` or `Other`.
     pub device_type: String,

@@ -8,47 +8,92 @@ pub enum Error {
     /// The operating system refused a read or write.
     #[error("{path}: {source}")]
     Io {
+        /// The file.
         path: PathBuf,
+        /// What the operating system said.
         #[source]
         source: std::io::Error,
     },
     /// A file was read but its content is malformed (truncated, corrupt, wrong counts).
     #[error("{path}: {message}")]
-    Format { path: PathBuf, message: String },
+    Format {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong with its content.
+        message: String,
+    },
     /// A geometry violates its invariants (non-finite coordinate, index out of range, empty).
     #[error("invalid geometry: {0}")]
     Geometry(String),
     /// Tensors or arrays passed to an op have the wrong shapes, lengths or values.
     #[error("{op}: {message}")]
-    Shape { op: &'static str, message: String },
+    Shape {
+        /// The op that refused its inputs.
+        op: &'static str,
+        /// What it expected and what it got.
+        message: String,
+    },
     /// A caller-supplied parameter is out of its domain.
     #[error("invalid argument: {0}")]
     InvalidArgument(String),
     /// A backend could not be initialised (for example no wgpu adapter).
     #[error("backend {backend}: {message}")]
-    Backend { backend: String, message: String },
+    Backend {
+        /// The backend's name.
+        backend: String,
+        /// Why it could not start.
+        message: String,
+    },
     /// A training run stopped because its loss stayed non-finite; its last good checkpoint is kept.
     #[error(
         "training diverged: {bad_steps} steps in a row with a non-finite loss (up to step {step}); the last good \
          checkpoint is kept in {checkpoints} (try a lower learning rate)"
     )]
-    Diverged { step: u64, bad_steps: usize, checkpoints: PathBuf },
+    Diverged {
+        /// The step the run stopped at.
+        step: u64,
+        /// Consecutive steps with a non-finite loss.
+        bad_steps: usize,
+        /// The folder that keeps the last good checkpoint.
+        checkpoints: PathBuf,
+    },
     /// A fresh run was asked for in a folder that already holds one (or a bundle in a non-empty folder).
     #[error("{dir} already holds {what}; resume it or choose another folder")]
-    AlreadyExists { dir: PathBuf, what: &'static str },
+    AlreadyExists {
+        /// The folder.
+        dir: PathBuf,
+        /// What it holds, with its article ("a training run").
+        what: &'static str,
+    },
     /// A run folder, checkpoint or bundle cannot be used: none there, torn, or made with another config.
     #[error("{path}: {problem}")]
-    Checkpoint { path: PathBuf, problem: CheckpointProblem },
+    Checkpoint {
+        /// The run folder, checkpoint folder or file.
+        path: PathBuf,
+        /// Why it cannot be used.
+        problem: CheckpointProblem,
+    },
     /// A value could not be turned into JSON (a bug or a non-finite float where JSON has none).
     #[error("cannot serialize {what}: {source}")]
     Serialization {
+        /// What was being serialized.
         what: &'static str,
+        /// What serde_json said.
         #[source]
         source: serde_json::Error,
     },
     /// A job over many items finished, but some of them failed (each was reported as it failed).
     #[error("{failed} of {total} {what} failed; first: {first}")]
-    ItemsFailed { what: &'static str, failed: usize, total: usize, first: String },
+    ItemsFailed {
+        /// What the items are ("images").
+        what: &'static str,
+        /// How many failed.
+        failed: usize,
+        /// How many there were.
+        total: usize,
+        /// The first failure's message.
+        first: String,
+    },
     /// No model bundle at any place looked at; the message lists them and how to fix it.
     #[error("{0}")]
     ModelNotFound(Box<crate::reconstruct::ModelNotFound>),

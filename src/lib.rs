@@ -27,6 +27,7 @@
 // several arrays (or fixed-size accumulators) at once, and a few tuples of tensors are clearest
 // spelled out.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop, clippy::type_complexity)]
+#![warn(missing_docs)]
 
 pub mod backend;
 pub mod data;

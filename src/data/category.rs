@@ -1,3 +1,5 @@
+//! The five ShapeNet categories.
+
 use std::fmt;
 use std::str::FromStr;
 
@@ -6,14 +8,20 @@ use crate::{Error, Result};
 /// The five ShapeNetCore categories DeformNet is trained on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Category {
+    /// An airplane (synset 02691156).
     Airplane,
+    /// A bench (synset 02828884).
     Bench,
+    /// A car (synset 02958343).
     Car,
+    /// A chair (synset 03001627).
     Chair,
+    /// A sofa (synset 04256520).
     Sofa,
 }
 
 impl Category {
+    /// All five categories; a category's `index` is its position here.
     pub const ALL: [Category; 5] =
         [Category::Airplane, Category::Bench, Category::Car, Category::Chair, Category::Sofa];
 
@@ -28,6 +36,7 @@ impl Category {
         }
     }
 
+    /// The lowercase English name, like `airplane`.
     pub fn name(self) -> &'static str {
         match self {
             Category::Airplane => "airplane",

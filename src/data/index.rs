@@ -1,3 +1,5 @@
+//! The index of the shapes found in the dataset roots.
+
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
@@ -40,6 +42,7 @@ impl Default for IndexOptions {
 /// One shape found in the dataset roots, with the parts it has.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShapeRecord {
+    /// The shape.
     pub key: ShapeKey,
     /// The mesh file (ShapeNetCore), if present.
     pub mesh: Option<PathBuf>,
@@ -172,14 +175,17 @@ impl ShapeIndex {
         &self.skipped
     }
 
+    /// Number of kept shapes.
     pub fn len(&self) -> usize {
         self.records.len()
     }
 
+    /// Whether no shape was kept.
     pub fn is_empty(&self) -> bool {
         self.records.is_empty()
     }
 
+    /// The record of `key`, if kept.
     pub fn get(&self, key: &ShapeKey) -> Option<&ShapeRecord> {
         self.records.binary_search_by(|r| r.key.cmp(key)).ok().map(|i| &self.records[i])
     }

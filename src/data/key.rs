@@ -1,3 +1,5 @@
+//! Shape keys (category and model id) and the stable hashes seeds are derived from.
+
 use std::fmt;
 
 use super::Category;
@@ -5,11 +7,14 @@ use super::Category;
 /// Identifies one shape: its category and its ShapeNet model id (the folder name).
 #[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct ShapeKey {
+    /// The shape's category.
     pub category: Category,
+    /// The ShapeNet model id (the shape's folder name).
     pub id: String,
 }
 
 impl ShapeKey {
+    /// The key of model `id` in `category`.
     pub fn new(category: Category, id: impl Into<String>) -> Self {
         ShapeKey { category, id: id.into() }
     }

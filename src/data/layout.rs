@@ -101,6 +101,7 @@ pub fn voxel_path(root: &Path, key: &ShapeKey) -> PathBuf {
 
 /// File names inside a ShapeNetRendering folder.
 pub const RENDERINGS_TXT: &str = "renderings.txt";
+/// The cameras file: one `azimuth elevation in_plane distance_ratio fov` line per listed image.
 pub const RENDERING_METADATA_TXT: &str = "rendering_metadata.txt";
 
 #[cfg(test)]

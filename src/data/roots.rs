@@ -1,3 +1,5 @@
+//! Where the parts of a dataset (meshes, renderings, voxels) live.
+
 use std::path::{Path, PathBuf};
 
 use super::ShapeKey;
@@ -6,7 +8,9 @@ use super::layout::{self, ShapeNetVersion};
 /// Sub-folders of a dataset written by [`write_synthetic`](super::synth::write_synthetic)
 /// (see datasets/LAYOUT.md).
 pub const SYNTH_SHAPENET_DIR: &str = "ShapeNetCore.v1";
+/// Sub-folder of the synthetic renderings.
 pub const SYNTH_RENDERING_DIR: &str = "ShapeNetRendering";
+/// Sub-folder of the synthetic binvox files.
 pub const SYNTH_VOXEL_DIR: &str = "ShapeNetVox32";
 
 /// Where the parts of a dataset live. Any part may be absent; what a job needs is checked

@@ -78,6 +78,7 @@ impl RenderingSet {
         self.views.truncate(n);
     }
 
+    /// The rendering folder.
     pub fn dir(&self) -> &Path {
         &self.dir
     }

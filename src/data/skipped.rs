@@ -1,3 +1,5 @@
+//! Shapes a job left out, and why.
+
 use std::fmt;
 
 use super::ShapeKey;
@@ -13,6 +15,7 @@ pub struct Skipped {
 }
 
 impl Skipped {
+    /// A skipped `key` with its `reason`.
     pub fn new(key: ShapeKey, reason: impl Into<String>) -> Self {
         Skipped { key, reason: reason.into() }
     }

@@ -1,3 +1,5 @@
+//! Train / val / test splits of the shapes.
+
 use std::collections::HashMap;
 use std::fmt;
 use std::path::Path;
@@ -9,12 +11,16 @@ use crate::{Error, Result};
 /// A part of a split.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum Subset {
+    /// The training shapes.
     Train,
+    /// The validation shapes.
     Val,
+    /// The test shapes.
     Test,
 }
 
 impl Subset {
+    /// The lowercase name, like `train`.
     pub fn name(self) -> &'static str {
         match self {
             Subset::Train => "train",
@@ -136,10 +142,12 @@ impl Split {
         self.subsets.values().filter(|&&s| s == subset).count()
     }
 
+    /// Number of shapes assigned to any subset.
     pub fn len(&self) -> usize {
         self.subsets.len()
     }
 
+    /// Whether no shape is assigned.
     pub fn is_empty(&self) -> bool {
         self.subsets.is_empty()
     }

@@ -20,7 +20,9 @@ use crate::progress::Progress;
 /// One image's deformation: which template, for which target, by which offsets.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DenseJob {
+    /// The shape in the image.
     pub target: ShapeKey,
+    /// The template deformed for it.
     pub template: ShapeKey,
     /// `[C * 3]` control-point displacements, as the model predicted them.
     pub offsets: Vec<f32>,
@@ -29,19 +31,26 @@ pub struct DenseJob {
 /// The dense clouds of one image: the template's samples undeformed and deformed, the truth's.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DenseClouds {
+    /// The template's dense samples, undeformed.
     pub template: Vec<Vec3>,
+    /// The template's dense samples, deformed by the image's offsets.
     pub output: Vec<Vec3>,
+    /// The ground truth's dense samples.
     pub truth: Vec<Vec3>,
 }
 
 /// Per category (or the mean over the category means): Ours and Rtrv on the dense samples.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DenseRow {
+    /// The category covered, or the mean.
     pub category: RowCategory,
     /// Points per cloud.
     pub points: usize,
+    /// Ours: the deformed dense samples against the truth's.
     pub ours: DenseMetrics,
+    /// Rtrv: the undeformed dense samples against the truth's.
     pub rtrv: DenseMetrics,
+    /// Images measured (summed over the categories for the mean row).
     pub n_images: usize,
 }
 

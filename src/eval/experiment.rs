@@ -23,7 +23,9 @@ use crate::{Error, Result};
 /// A trained run under a name of the user's (an ablation variant of Table 2).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct NamedRun {
+    /// The variant's name, its column in Table 2.
     pub name: String,
+    /// The variant's `deformnet train` run.
     pub run: PathBuf,
 }
 
@@ -40,7 +42,9 @@ pub struct EvalPlan {
     pub emd_checkpoint: Option<PathBuf>,
     /// The retrieval run (embedding and train index); `None`: the one Ours was trained with.
     pub retrieval: Option<PathBuf>,
+    /// The dataset's roots.
     pub dataset: DatasetRoots,
+    /// The categories evaluated.
     pub categories: Vec<Category>,
     /// The `deformnet prepare` cache of the dataset.
     pub cache: PathBuf,
@@ -50,6 +54,7 @@ pub struct EvalPlan {
     pub limit: Option<usize>,
     /// Views evaluated per test shape.
     pub views: usize,
+    /// Base seed of the view rounds and the template draws.
     pub seed: u64,
     /// How this evaluation was asked for, recorded in the report (the command line).
     pub command: String,

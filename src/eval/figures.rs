@@ -27,15 +27,20 @@ fn register_font() {
 /// One named series of `(x, y)` points.
 #[derive(Debug, Clone, Copy)]
 pub struct Series<'a> {
+    /// The series' name in the legend.
     pub label: &'a str,
+    /// The series' `(x, y)` points.
     pub points: &'a [(f64, f64)],
 }
 
 /// A chart's title and axis names.
 #[derive(Debug, Clone, Copy)]
 pub struct ChartText<'a> {
+    /// The chart's title.
     pub title: &'a str,
+    /// The x axis' name.
     pub x: &'a str,
+    /// The y axis' name.
     pub y: &'a str,
 }
 
@@ -160,15 +165,20 @@ pub fn line_chart(series: &[Series], text: &ChartText, size: (u32, u32)) -> Resu
 /// What one panel of a grid row shows.
 #[derive(Debug, Clone, Copy)]
 pub enum Panel<'a> {
+    /// A point cloud, rendered as dots.
     Cloud(&'a [crate::geometry::Vec3]),
+    /// A triangle mesh, rendered as its surface.
     Mesh(&'a crate::geometry::TriMesh),
 }
 
 /// One row of a grid: the input image and three panels (template, output, ground truth) seen
 /// from the input's camera.
 pub struct GridRow<'a> {
+    /// The input image.
     pub input: &'a RgbaImage,
+    /// The input's camera, the panels' view.
     pub view: crate::render::ViewParams,
+    /// The template, the output and the ground truth, in that order.
     pub panels: [Panel<'a>; 3],
 }
 

@@ -21,8 +21,9 @@ pub struct PointMetrics {
     pub cd: f64,
     /// Exact EMD: the mean Euclidean distance of the optimal one-to-one matching.
     pub emd: f64,
-    /// F-score at 1% and 2% of the ground truth's box diagonal.
+    /// F-score at 1% of the ground truth's box diagonal.
     pub fscore_1: f64,
+    /// F-score at 2% of the ground truth's box diagonal.
     pub fscore_2: f64,
 }
 
@@ -51,7 +52,9 @@ pub fn point_metrics(prediction: &[Vec3], truth: &[Vec3], device: &Device) -> Re
 pub struct DenseMetrics {
     /// As [`PointMetrics::cd`].
     pub cd: f64,
+    /// F-score at 1% of the ground truth's box diagonal.
     pub fscore_1: f64,
+    /// F-score at 2% of the ground truth's box diagonal.
     pub fscore_2: f64,
 }
 

@@ -26,21 +26,28 @@ use crate::retrieval::{Embedder, RetrievalIndex, RetrievalSampler};
 
 /// What is evaluated.
 pub struct EvalModels<'a> {
+    /// The model under test (Ours), deforming retrieved templates.
     pub model: &'a DeformNet,
+    /// The model trained with random templates (No Rtrv), if any.
     pub no_retrieval: Option<&'a DeformNet>,
     /// Other models on the same retrieved templates (the ablations), by name.
     pub variants: Vec<(String, &'a DeformNet)>,
     /// The model trained with the EMD loss (Table 3), on the same retrieved templates.
     pub emd_trained: Option<&'a DeformNet>,
+    /// The image embedder that retrieves the templates.
     pub embedder: &'a Embedder,
+    /// The retrieval index of the templates' shapes.
     pub index: &'a RetrievalIndex,
 }
 
+/// How the reconstruction evaluation runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct EvalOptions {
     /// Views per test shape: round `r` draws one view per shape with seed `seed + r`.
     pub rounds: usize,
+    /// Images per forward pass.
     pub batch_size: usize,
+    /// Base seed of the view rounds and the template draws.
     pub seed: u64,
     /// Images per category kept for the visual grid.
     pub grid_per_category: usize,
@@ -57,7 +64,9 @@ impl Default for EvalOptions {
 /// What [`evaluate_reconstruction`] measured.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvalResults {
+    /// Table rows: per category and mean, per table and method.
     pub rows: Vec<ResultRow>,
+    /// Every image's metrics, per method.
     pub items: Vec<ItemResult>,
     /// Ours and Rtrv on the dense samples (empty unless [`EvalOptions::dense`]).
     pub dense: Vec<DenseRow>,
@@ -69,16 +78,25 @@ pub struct EvalResults {
 /// deforms the template's dense samples and mesh the same way (its lattice and offsets).
 #[derive(Debug, Clone, PartialEq)]
 pub struct GridItem {
+    /// The target's category.
     pub category: Category,
+    /// The shape in the image.
     pub target: ShapeKey,
+    /// The template deformed for it.
     pub template_key: ShapeKey,
+    /// The input image's file.
     pub image: std::path::PathBuf,
     /// The view's index among the shape's renderings (the `view` of its [`ItemResult`]s).
     pub view_index: usize,
+    /// The input's camera.
     pub view: crate::render::ViewParams,
+    /// The template's points, undeformed.
     pub template: Vec<Vec3>,
+    /// The model's output: the template's points deformed.
     pub output: Vec<Vec3>,
+    /// The ground truth's points.
     pub truth: Vec<Vec3>,
+    /// The template's FFD lattice.
     pub lattice: FfdLattice,
     /// Control-point displacements, `[l+1, m+1, n+1]` row-major.
     pub offsets: Vec<Vec3>,

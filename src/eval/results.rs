@@ -99,7 +99,9 @@ impl Table {
 /// The category a table row covers: one of them, or the mean over the category rows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum RowCategory {
+    /// One category's images.
     Category(Category),
+    /// The mean over the category rows.
     Mean,
 }
 
@@ -138,13 +140,17 @@ impl<'de> Deserialize<'de> for RowCategory {
 /// One image's reconstruction by one method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ItemResult {
+    /// The method measured.
     pub method: Method,
+    /// The target's category.
     pub category: Category,
     /// The target shape's id.
     pub target: String,
+    /// The view's index among the target's renderings.
     pub view: usize,
     /// The template shape's id.
     pub template: String,
+    /// Chamfer, EMD and F-scores of the method's cloud against the truth.
     #[serde(flatten)]
     pub metrics: PointMetrics,
 }
@@ -152,13 +158,22 @@ pub struct ItemResult {
 /// Means over the images of one category (or over the category means) for one method.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResultRow {
+    /// The table the row belongs to.
     pub table: Table,
+    /// The method measured.
     pub method: Method,
+    /// The category covered, or the mean.
     pub category: RowCategory,
+    /// Mean Chamfer distance (as `PointMetrics::cd`).
     pub cd: f64,
+    /// Mean exact EMD.
     pub emd: f64,
+    /// Mean F-score at 1% of the box diagonal.
     pub fscore_1: f64,
+    /// Mean F-score at 2% of the box diagonal.
     pub fscore_2: f64,
+    /// Distinct target shapes measured (summed over the categories for the mean row).
     pub n_shapes: usize,
+    /// Images measured (summed over the categories for the mean row).
     pub n_images: usize,
 }

@@ -17,12 +17,14 @@ use crate::retrieval::{
 };
 use crate::{Error, Result};
 
+/// How `evaluate_retrieval` measures the embedding.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct RetrievalEvalOptions {
     /// Views per test shape rendered in another look.
     pub look_views: usize,
     /// Surface samples per shape for the Chamfer distances.
     pub points: usize,
+    /// Seed of the other-look renderings, the surface samples and the template draws.
     pub seed: u64,
 }
 
@@ -32,30 +34,40 @@ impl Default for RetrievalEvalOptions {
     }
 }
 
+/// The retrieval embedding's figures on the test split.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RetrievalReport {
+    /// Shapes in the index.
     pub index_shapes: usize,
+    /// Test shapes with readable views.
     pub test_shapes: usize,
+    /// Test views embedded.
     pub test_views: usize,
     /// Category of the top-1 shape equals the view's, no category given.
     pub category_accuracy_top1: f32,
     /// Majority category of the top 5 equals the view's.
     pub category_accuracy_majority5: f32,
+    /// Test views rendered in another look.
     pub other_look_views: usize,
+    /// Top-1 category accuracy on the other-look views.
     pub other_look_accuracy_top1: f32,
+    /// Majority-of-5 category accuracy on the other-look views.
     pub other_look_accuracy_majority5: f32,
     /// Top-1 category accuracy on the same other-look views with every backdrop a checker, then
     /// with every backdrop a gradient (the rest of each look unchanged).
     pub other_look_checker_top1: f32,
+    /// Top-1 category accuracy on the other-look views with gradient backdrops.
     pub other_look_gradient_top1: f32,
     /// Mean Chamfer (hemisphere normalization of the test shape) to the template drawn by
     /// [`RetrievalSampler`] from the top 5 of the same category, queried with view 0.
     pub chamfer_retrieved: f32,
     /// The same to a [`RandomSameCategory`] template.
     pub chamfer_random: f32,
+    /// `chamfer_retrieved / chamfer_random` (below 1: retrieval beats chance).
     pub chamfer_ratio: f32,
     /// Test views against an index of test shapes (keys from even views, odd views query).
     pub self_recall_at_1: f32,
+    /// Recall at 5 of the same split-view queries.
     pub self_recall_at_5: f32,
 }
 

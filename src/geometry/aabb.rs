@@ -3,7 +3,9 @@ use super::Vec3;
 /// An axis-aligned bounding box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Aabb {
+    /// Smallest coordinate per axis.
     pub min: Vec3,
+    /// Largest coordinate per axis.
     pub max: Vec3,
 }
 

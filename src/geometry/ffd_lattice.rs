@@ -37,7 +37,9 @@ const FLAT_RELATIVE_EXTENT: f64 = 1e-6;
 /// spanning an axis-aligned box.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FfdLattice {
+    /// The box the control points span.
     pub bbox: Aabb,
+    /// Degree `(l, m, n)` along x, y, z, each in `1..=MAX_FFD_DEGREE`.
     pub degree: [usize; 3],
 }
 

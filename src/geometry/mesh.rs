@@ -25,10 +25,12 @@ impl TriMesh {
         Ok(TriMesh { vertices, triangles })
     }
 
+    /// The vertex positions.
     pub fn vertices(&self) -> &[Vec3] {
         &self.vertices
     }
 
+    /// The faces, as indices into the vertices.
     pub fn triangles(&self) -> &[[u32; 3]] {
         &self.triangles
     }
@@ -61,6 +63,7 @@ impl TriMesh {
             .collect()
     }
 
+    /// Total area of the faces (summed in f64).
     pub fn surface_area(&self) -> f64 {
         self.face_areas().iter().map(|&a| a as f64).sum()
     }
@@ -93,6 +96,7 @@ impl TriMesh {
         self.triangles.extend(other.triangles.iter().map(|t| [t[0] + base, t[1] + base, t[2] + base]));
     }
 
+    /// The vertices and faces, consuming the mesh.
     pub fn into_parts(self) -> (Vec<Vec3>, Vec<[u32; 3]>) {
         (self.vertices, self.triangles)
     }

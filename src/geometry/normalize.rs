@@ -19,7 +19,9 @@ pub const HEMISPHERE_RADIUS: f32 = 3.2;
 /// The uniform scale and translation `p' = p * scale + offset` (`scale > 0`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Normalization {
+    /// Uniform scale factor (> 0).
     pub scale: f32,
+    /// Translation added after scaling.
     pub offset: Vec3,
 }
 
@@ -36,6 +38,7 @@ pub enum NormalizationKind {
 }
 
 impl NormalizationKind {
+    /// Every kind, in declaration order.
     pub const ALL: [NormalizationKind; 3] = [Self::UnitDiagonal, Self::UnitCube, Self::Hemisphere];
 
     /// The kebab-case name used in configs and on the command line.
@@ -69,6 +72,7 @@ impl FromStr for NormalizationKind {
 }
 
 impl Normalization {
+    /// The normalization that leaves points unchanged (scale 1, offset 0).
     pub const IDENTITY: Normalization = Normalization { scale: 1.0, offset: [0.0; 3] };
 
     /// Checks that `scale` is finite and positive and `offset` finite.

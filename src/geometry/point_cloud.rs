@@ -40,14 +40,17 @@ impl PointCloud {
         Self::new(super::vec3s_from_flat(flat))
     }
 
+    /// The points.
     pub fn points(&self) -> &[Vec3] {
         &self.points
     }
 
+    /// One normal per point, when the cloud has them.
     pub fn normals(&self) -> Option<&[Vec3]> {
         self.normals.as_deref()
     }
 
+    /// Number of points.
     pub fn len(&self) -> usize {
         self.points.len()
     }
@@ -62,6 +65,7 @@ impl PointCloud {
         self.points.iter().flatten().copied().collect()
     }
 
+    /// Box of the points.
     pub fn bounding_box(&self) -> Aabb {
         Aabb::from_points(&self.points).expect("a PointCloud is never empty")
     }
@@ -78,6 +82,7 @@ impl PointCloud {
         Ok(out)
     }
 
+    /// The points, consuming the cloud (normals dropped).
     pub fn into_points(self) -> Vec<Vec3> {
         self.points
     }

@@ -9,7 +9,9 @@ use crate::{Error, Result};
 /// Whether [`sample_surface`] gives each point the normal of the face it lies on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SurfaceNormals {
+    /// Points only.
     Omit,
+    /// Each point with the unit normal of its face.
     Compute,
 }
 

@@ -11,7 +11,9 @@ use crate::{Error, Result};
 pub struct VoxelGrid {
     dims: [usize; 3],
     data: Vec<bool>,
+    /// Minimum corner of the cube the grid covers.
     pub translate: Vec3,
+    /// Side length of the cube the grid covers.
     pub scale: f32,
 }
 
@@ -43,20 +45,24 @@ impl VoxelGrid {
         Ok(g)
     }
 
+    /// Cells per axis `[x, y, z]`.
     pub fn dims(&self) -> [usize; 3] {
         self.dims
     }
 
+    /// Flat index of cell `(x, y, z)` in `data`.
     #[inline]
     pub fn index(&self, x: usize, y: usize, z: usize) -> usize {
         (x * self.dims[1] + y) * self.dims[2] + z
     }
 
+    /// Whether cell `(x, y, z)` is occupied; the coordinates must be in range.
     #[inline]
     pub fn get(&self, x: usize, y: usize, z: usize) -> bool {
         self.data[self.index(x, y, z)]
     }
 
+    /// Marks cell `(x, y, z)` occupied or empty; the coordinates must be in range.
     #[inline]
     pub fn set(&mut self, x: usize, y: usize, z: usize, v: bool) {
         let i = self.index(x, y, z);
@@ -68,10 +74,12 @@ impl VoxelGrid {
         &self.data
     }
 
+    /// Cells in `[ix, iy, iz]` order, mutable.
     pub fn data_mut(&mut self) -> &mut [bool] {
         &mut self.data
     }
 
+    /// Number of occupied cells.
     pub fn occupied_count(&self) -> usize {
         self.data.iter().filter(|&&v| v).count()
     }

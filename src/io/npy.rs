@@ -11,7 +11,9 @@ use crate::{Error, Result};
 /// A dense array in C (row-major) order: `data.len() == shape.iter().product()`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NpyArray<T> {
+    /// Extent of each axis.
     pub shape: Vec<usize>,
+    /// The elements, row-major.
     pub data: Vec<T>,
 }
 

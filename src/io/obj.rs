@@ -38,7 +38,9 @@ impl FaceMaterials {
 /// An OBJ file's mesh and, when asked for, its per-triangle materials.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObjContents {
+    /// The positions and triangles (polygons fan-triangulated).
     pub mesh: TriMesh,
+    /// Per-triangle materials; `None` unless asked for.
     pub materials: Option<FaceMaterials>,
 }
 

@@ -12,8 +12,11 @@ use std::collections::HashMap;
 
 /// The filtered text handed to tobj and what the pass learned about the file.
 pub(super) struct Scan {
+    /// The text handed to tobj (the synthetic fan face first).
     pub filtered: String,
+    /// Vertices (`v` lines) in the file.
     pub vertex_count: usize,
+    /// Triangles of the file's faces, fan-triangulated.
     pub triangle_count: usize,
     /// Leading triangles of the synthetic fan face, to drop from tobj's output.
     pub synthetic_triangles: usize,

@@ -19,6 +19,7 @@ pub struct ConvImageEncoderConfig {
     pub image_size: usize,
     /// Length of the output feature.
     pub feature_size: usize,
+    /// Slope of the LeakyReLUs for negative inputs.
     #[config(default = 0.2)]
     pub negative_slope: f64,
 }
@@ -26,7 +27,9 @@ pub struct ConvImageEncoderConfig {
 /// See [`ConvImageEncoderConfig`].
 #[derive(Module, Debug)]
 pub struct ConvImageEncoder {
+    /// The stride-2 convolutions, first to last.
     pub convs: Vec<Conv2d>,
+    /// The fully connected layer on the flattened last activation.
     pub fc: Linear,
     negative_slope: f64,
 }

@@ -67,6 +67,7 @@ impl DeformationLoss {
         DeformationLoss { point: PointLoss::Chamfer, regularizer: None }
     }
 
+    /// The point-set distance term.
     pub fn point_loss(&self) -> PointLoss {
         self.point
     }

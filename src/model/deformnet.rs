@@ -39,6 +39,7 @@ pub struct DeformNetConfig {
     /// The U-Net's skip connections (false: the paper's "no skip" ablation).
     #[config(default = true)]
     pub skips: bool,
+    /// Slope of the LeakyReLUs for negative inputs.
     #[config(default = 0.2)]
     pub negative_slope: f64,
     /// The head's output is multiplied by this to give the offsets (in the template's units: shapes
@@ -51,10 +52,15 @@ pub struct DeformNetConfig {
 /// See [`DeformNetConfig`].
 #[derive(Module, Debug)]
 pub struct DeformNet {
+    /// The image encoder's Inception trunk.
     pub trunk: InceptionTrunk,
+    /// The fully connected layer from the trunk's features to the image feature.
     pub image_fc: Linear,
+    /// The voxel encoder of the template grid.
     pub voxels: VoxelEncoder,
+    /// The U-Net decoder.
     pub decoder: UNetDecoder,
+    /// The control-lattice head.
     pub head: FfdHead,
     negative_slope: f64,
     offset_scale: f64,

@@ -7,8 +7,10 @@ use burn::prelude::*;
 
 use super::inception::{InceptionTrunk, InceptionTrunkConfig};
 
+/// Configuration of an `EmbeddingNet`.
 #[derive(Config, Debug, PartialEq)]
 pub struct EmbeddingNetConfig {
+    /// The Inception trunk (its `input_size` is the embedding's input size).
     pub trunk: InceptionTrunkConfig,
     /// Embedding dimension D.
     #[config(default = 128)]
@@ -42,6 +44,7 @@ impl EmbeddingNetConfig {
         self.trunk.input_size
     }
 
+    /// Checks the dimension, the classifier's class count and the trunk.
     pub fn validate(&self) -> crate::Result<()> {
         if self.dim == 0 {
             return Err(crate::Error::InvalidArgument("embedding dimension must be positive".into()));
@@ -55,6 +58,7 @@ impl EmbeddingNetConfig {
         self.trunk.validate()
     }
 
+    /// A fresh, randomly initialized network.
     pub fn init(&self, device: &Device) -> EmbeddingNet {
         EmbeddingNet {
             trunk: self.trunk.init(device),
@@ -65,6 +69,7 @@ impl EmbeddingNetConfig {
 }
 
 impl EmbeddingNet {
+    /// The Inception trunk.
     pub fn trunk(&self) -> &InceptionTrunk {
         &self.trunk
     }

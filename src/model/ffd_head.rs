@@ -20,10 +20,12 @@ pub struct FfdHeadConfig {
 /// See [`FfdHeadConfig`].
 #[derive(Module, Debug)]
 pub struct FfdHead {
+    /// The kernel-equals-stride convolution to three channels.
     pub conv: Conv3d,
 }
 
 impl FfdHeadConfig {
+    /// A fresh, randomly initialized head.
     pub fn init(&self, device: &Device) -> FfdHead {
         let s = self.downsample;
         FfdHead { conv: Conv3dConfig::new([self.in_channels, 3], [s; 3]).with_stride([s; 3]).init(device) }

@@ -23,9 +23,11 @@ use super::{DeformNet, DeformNetConfig, FfdHead, ReferenceNet, UNetDecoder, Voxe
 pub struct LayerFlops {
     /// The layer's module path (`vox.convs.1`, `decoder.ups.0`, `trunk.stages.1.0.threes.1`).
     pub name: String,
+    /// Forward flops.
     pub forward: u64,
     /// 0 where the layer's input is the network's input.
     pub input_grad: u64,
+    /// Weight-gradient flops.
     pub weight_grad: u64,
 }
 
@@ -39,6 +41,7 @@ impl LayerFlops {
 /// Every counted layer of a network, in the order the forward pass runs them.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct NetworkFlops {
+    /// The counted layers, in forward order.
     pub layers: Vec<LayerFlops>,
 }
 
@@ -48,10 +51,12 @@ impl NetworkFlops {
         self.layers.iter().map(|l| l.forward).sum()
     }
 
+    /// The input gradients of every layer.
     pub fn input_grad(&self) -> u64 {
         self.layers.iter().map(|l| l.input_grad).sum()
     }
 
+    /// The weight gradients of every layer.
     pub fn weight_grad(&self) -> u64 {
         self.layers.iter().map(|l| l.weight_grad).sum()
     }

@@ -10,10 +10,12 @@ pub(super) struct ParamPath {
 }
 
 impl ParamPath {
+    /// Steps into field or index `name` of a `container_type`.
     pub fn enter(&mut self, name: &str, container_type: &str) {
         self.stack.push((name.to_string(), container_type.to_string()));
     }
 
+    /// Steps back out of the innermost field.
     pub fn exit(&mut self) {
         self.stack.pop();
     }

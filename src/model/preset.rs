@@ -14,8 +14,11 @@ use crate::Result;
 pub trait NetworkPreset: DeserializeOwned + Sized {
     /// What the config is, with its article ("a DeformNet network config"), for errors.
     const WHAT: &'static str;
+    /// The crate's small config (`small`).
     fn small() -> Self;
+    /// The paper's config (`paper`).
     fn paper() -> Self;
+    /// Checks the config's sizes.
     fn validate(&self) -> Result<()>;
 }
 
@@ -48,8 +51,11 @@ impl NetworkPreset for EmbeddingNetConfig {
 /// `small`, `paper`, or the path of a JSON file holding a config.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum NetworkChoice {
+    /// The crate's small config.
     Small,
+    /// The paper's config.
     Paper,
+    /// A JSON file holding a config.
     File(PathBuf),
 }
 

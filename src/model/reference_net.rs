@@ -16,15 +16,20 @@ use crate::Error;
 /// inputs' divided by it.
 #[derive(Config, Debug)]
 pub struct ReferenceNetConfig {
+    /// Divides every channel count but the inputs': 1 (`net`) or 4 (`netsmall`).
     pub width_divisor: usize,
 }
 
 /// See [`ReferenceNetConfig`].
 #[derive(Module, Debug)]
 pub struct ReferenceNet {
+    /// The image encoder.
     pub img: ConvImageEncoder,
+    /// The voxel encoder.
     pub vox: VoxelEncoder,
+    /// The U-Net decoder.
     pub decoder: UNetDecoder,
+    /// The control-lattice head.
     pub head: FfdHead,
 }
 

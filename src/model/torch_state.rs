@@ -65,6 +65,7 @@ impl TorchStateDict {
         collect(module, Some(grads), key_of)
     }
 
+    /// The file the arrays came from.
     pub fn source(&self) -> &Path {
         &self.source
     }
@@ -74,6 +75,7 @@ impl TorchStateDict {
         &self.arrays
     }
 
+    /// The array under PyTorch key `key`, if any.
     pub fn get(&self, key: &str) -> Option<&NpyArray<f32>> {
         self.arrays.iter().find(|(k, _)| k == key).map(|(_, a)| a)
     }

@@ -27,6 +27,7 @@ pub struct UNetDecoderConfig {
     /// Whether each level joins the encoder's skip; false gives the no-skip variant.
     #[config(default = true)]
     pub skips: bool,
+    /// Slope of the LeakyReLUs for negative inputs.
     #[config(default = 0.2)]
     pub negative_slope: f64,
 }
@@ -34,6 +35,7 @@ pub struct UNetDecoderConfig {
 /// See [`UNetDecoderConfig`].
 #[derive(Module, Debug)]
 pub struct UNetDecoder {
+    /// The k3 s1 p1 convolution on the fused input.
     pub bottleneck: Conv3d,
     /// Coarsest level first.
     pub ups: Vec<ConvTranspose3d>,

@@ -21,6 +21,7 @@ pub struct VoxelEncoderConfig {
     /// Cubic kernel size; odd, padded by `kernel_size / 2` so stride 1 keeps the resolution.
     #[config(default = 3)]
     pub kernel_size: usize,
+    /// Slope of the LeakyReLUs for negative inputs.
     #[config(default = 0.2)]
     pub negative_slope: f64,
 }
@@ -28,6 +29,7 @@ pub struct VoxelEncoderConfig {
 /// See [`VoxelEncoderConfig`].
 #[derive(Module, Debug)]
 pub struct VoxelEncoder {
+    /// One convolution per level, finest first.
     pub convs: Vec<Conv3d>,
     negative_slope: f64,
 }

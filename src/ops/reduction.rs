@@ -7,8 +7,10 @@ use crate::{Error, Result};
 /// Reduction over the points of one item.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum PointReduction {
+    /// Mean over the points in use of each item (`lengths[b]`).
     #[default]
     Mean,
+    /// Sum over the points of each item.
     Sum,
     /// The largest per-point distance (Hausdorff for Chamfer).
     Max,
@@ -19,8 +21,10 @@ pub enum PointReduction {
 /// Reduction over the items of a batch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum BatchReduction {
+    /// Mean over the items (over the sum of the weights when weighted).
     #[default]
     Mean,
+    /// Sum over the items.
     Sum,
     /// Keep per-item values.
     None,

@@ -59,15 +59,20 @@ impl DeformRegularizerConfig {
 /// The weighted sum of [`offset_l1`] and [`offset_smoothness`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DeformRegularizer {
+    /// Weight of the mean absolute offset (`offset_l1`).
     pub l1_weight: f64,
+    /// Weight of the mean squared difference of 6-neighbour offsets (`offset_smoothness`).
     pub smoothness_weight: f64,
+    /// Reduction over the items of the batch (mean unless `with_reduction` changed it).
     pub reduction: BatchReduction,
 }
 
 /// The two terms (unweighted, for logging) and their weighted sum (for the loss).
 #[derive(Debug, Clone)]
 pub struct DeformRegularization {
+    /// The unweighted `offset_l1` term.
     pub l1: Tensor<1>,
+    /// The unweighted `offset_smoothness` term.
     pub smoothness: Tensor<1>,
     /// `l1_weight * l1 + smoothness_weight * smoothness`.
     pub total: Tensor<1>,

@@ -22,10 +22,13 @@ use crate::retrieval::{EMBEDDING_CONFIG_FILE, EMBEDDING_WEIGHTS_FILE, RetrievalI
 use crate::train::deformnet::load_trained;
 use crate::{Error, Result};
 
+/// File name of the bundle's config (`BundleConfig`).
 pub const BUNDLE_CONFIG_FILE: &str = "deformnet.json";
+/// File name of the network's weights as burnpack.
 pub const BUNDLE_WEIGHTS_FILE: &str = "deformnet.bpk";
 /// The weights' name when the bundle was exported as safetensors.
 pub const BUNDLE_SAFETENSORS_FILE: &str = "deformnet.safetensors";
+/// Folder of the template library (meshes and voxel grids) in the bundle.
 pub const TEMPLATES_DIR: &str = "templates";
 /// Bumped when the bundle's files change meaning.
 pub const BUNDLE_FORMAT_VERSION: u32 = 1;
@@ -42,6 +45,7 @@ pub enum WeightsFormat {
 }
 
 impl WeightsFormat {
+    /// The weights' file name in the bundle.
     pub fn file_name(self) -> &'static str {
         match self {
             WeightsFormat::Burnpack => BUNDLE_WEIGHTS_FILE,
@@ -68,8 +72,11 @@ impl WeightsFormat {
 /// over `background` (the training `ImageConfig`; its size is the model's `image_size`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct ImageNormalization {
+    /// RGB colour the images are composited over.
     pub background: [u8; 3],
+    /// Per-channel (RGB) mean subtracted, on the 0..1 scale.
     pub mean: [f32; 3],
+    /// Per-channel (RGB) standard deviation divided by.
     pub std: [f32; 3],
 }
 
@@ -90,10 +97,12 @@ impl ImageNormalization {
 /// The bundle's `deformnet.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct BundleConfig {
+    /// The bundle format, `BUNDLE_FORMAT_VERSION` when written by this build.
     pub format_version: u32,
     /// Format of the weights file (burnpack when absent).
     #[serde(default)]
     pub weights: WeightsFormat,
+    /// The network's config.
     pub model: DeformNetConfig,
     /// The network's image preprocessing (the training default when absent).
     #[serde(default)]
@@ -105,6 +114,7 @@ pub struct BundleConfig {
 }
 
 impl BundleConfig {
+    /// Reads and validates `deformnet.json` in `dir`.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(BUNDLE_CONFIG_FILE);
         let c: BundleConfig = crate::io::read_json(&path, "a DeformNet bundle")?;
@@ -158,6 +168,7 @@ impl BundleConfig {
 pub struct ExportSource<'a> {
     /// A `deformnet train` run, and its checkpoint (default: the best, else the newest).
     pub run: &'a Path,
+    /// The checkpoint's step; `None`: the best, else the newest.
     pub step: Option<u64>,
     /// The retrieval run (embedding network and the index of the train split).
     pub retrieval: &'a Path,
@@ -167,6 +178,7 @@ pub struct ExportSource<'a> {
     pub prepare: &'a PrepareConfig,
     /// Templates per category kept (the index's shapes, in its order); `None`: all.
     pub per_category: Option<usize>,
+    /// Format of the exported weights.
     pub weights: WeightsFormat,
 }
 

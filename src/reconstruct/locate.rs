@@ -53,7 +53,9 @@ impl fmt::Display for ModelSource {
 /// A place a bundle may be, and where that place came from.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize)]
 pub struct ModelCandidate {
+    /// Where the path came from.
     pub source: ModelSource,
+    /// A folder that may hold a bundle.
     pub path: PathBuf,
 }
 

@@ -44,22 +44,29 @@ impl Default for ReconstructOptions {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum CategorySource {
+    /// Given in the options.
     Given,
+    /// The majority category of the nearest shapes in the index.
     MajorityOfNearest,
 }
 
 /// Milliseconds spent per stage.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
 pub struct Timings {
+    /// Embedding the image.
     pub embed_ms: f64,
+    /// Searching the index.
     pub retrieve_ms: f64,
+    /// Preparing the templates (loaded once, then kept).
     pub template_ms: f64,
+    /// Running the network and deforming the templates.
     pub deform_ms: f64,
 }
 
 /// One reconstruction: a template and what the network made of it.
 #[derive(Debug, Clone)]
 pub struct Reconstruction {
+    /// The retrieved template shape.
     pub template: ShapeKey,
     /// Distance of the template's key to the image's embedding.
     pub distance: f32,
@@ -76,11 +83,15 @@ pub struct Reconstruction {
 /// The result for one image.
 #[derive(Debug, Clone)]
 pub struct ImageReconstruction {
+    /// The category the templates were retrieved from.
     pub category: Category,
+    /// How the category was decided.
     pub category_source: CategorySource,
     /// The retrieved shapes of the category, nearest first.
     pub hits: Vec<Hit>,
+    /// One per template, nearest first.
     pub reconstructions: Vec<Reconstruction>,
+    /// Milliseconds per stage.
     pub timings: Timings,
 }
 
@@ -143,10 +154,12 @@ impl Reconstructor {
         })
     }
 
+    /// The bundle's config.
     pub fn config(&self) -> &BundleConfig {
         &self.config
     }
 
+    /// The bundle folder.
     pub fn dir(&self) -> &Path {
         &self.dir
     }

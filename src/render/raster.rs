@@ -4,7 +4,9 @@ use image::{Rgba, RgbaImage};
 
 /// One sample per pixel of the (possibly supersampled) grid.
 pub(crate) struct Target {
+    /// Samples per row.
     pub width: usize,
+    /// Rows of samples.
     pub height: usize,
     /// `1 / depth` of the nearest surface so far; 0 where nothing was drawn.
     inv_depth: Vec<f32>,
@@ -12,6 +14,7 @@ pub(crate) struct Target {
 }
 
 impl Target {
+    /// A cleared grid of `width` x `height` samples.
     pub fn new(width: u32, height: u32) -> Target {
         let n = width as usize * height as usize;
         Target { width: width as usize, height: height as usize, inv_depth: vec![0.0; n], color: vec![[0.0; 3]; n] }

@@ -55,6 +55,7 @@ impl AugmentConfig {
         Ok(())
     }
 
+    /// No augmentation: the full image, unchanged.
     pub fn none() -> Self {
         AugmentConfig { crop_min: 1.0, jitter: 0.0, recolor: 0.0, background: 0.0, blur_sigma: 0.0, relight: 0.0 }
     }
@@ -63,6 +64,7 @@ impl AugmentConfig {
 /// A background drawn behind the alpha mask.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Backdrop {
+    /// One colour.
     Plain([u8; 3]),
     /// Top-left colour to bottom-right colour.
     Gradient([u8; 3], [u8; 3]),
@@ -71,7 +73,9 @@ pub enum Backdrop {
     /// Smooth random colour blobs: colours drawn from `seed` on a grid of `cell` pixels,
     /// interpolated bilinearly (a random image behind the alpha mask).
     Noise {
+        /// Seed of the random colours.
         seed: u64,
+        /// Side of a grid cell, in pixels.
         cell: u32,
     },
 }
@@ -157,6 +161,7 @@ pub struct Look {
     pub contrast: f32,
     /// Scale of the distance to the pixel's grey level.
     pub saturation: f32,
+    /// Per-channel (R, G, B) scale.
     pub gains: [f32; 3],
     /// Repaint in this colour, keeping the shading (the grey level).
     pub recolor: Option<[u8; 3]>,
@@ -167,6 +172,7 @@ pub struct Look {
 }
 
 impl Look {
+    /// No change.
     pub const IDENTITY: Look =
         Look { brightness: 0.0, contrast: 1.0, saturation: 1.0, gains: [1.0; 3], recolor: None, shading: None };
 

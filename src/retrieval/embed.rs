@@ -54,6 +54,7 @@ impl Embedder {
         crate::io::write_json(run.join(EMBEDDING_CONFIG_FILE), config, "the embedding config")
     }
 
+    /// The embedding network's config.
     pub fn config(&self) -> &EmbeddingNetConfig {
         &self.config
     }

@@ -21,7 +21,9 @@ use crate::data::{Category, ShapeKey};
 use crate::model::embedding::EmbeddingNetConfig;
 use crate::{Error, Result};
 
+/// File name of the index's keys (burnpack) in its folder.
 pub const INDEX_KEYS_FILE: &str = "retrieval_index.bpk";
+/// File name of the index's metadata (JSON) in its folder.
 pub const INDEX_META_FILE: &str = "retrieval_index.json";
 /// Where version 1 kept the keys.
 const LEGACY_KEYS_FILE: &str = "retrieval_index.npy";
@@ -37,6 +39,7 @@ struct StoredKeys {
 /// One retrieved shape.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Hit {
+    /// The shape.
     pub key: ShapeKey,
     /// Euclidean distance between the unit query and the unit key, in [0, 2].
     pub distance: f32,
@@ -45,6 +48,7 @@ pub struct Hit {
 /// What to search for.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Search<'a> {
+    /// How many shapes to return at most.
     pub k: usize,
     /// Only shapes of this category.
     pub category: Option<Category>,
@@ -53,6 +57,7 @@ pub struct Search<'a> {
 }
 
 impl Search<'_> {
+    /// The `k` nearest shapes of any category.
     pub fn top(k: usize) -> Self {
         Search { k, category: None, exclude: None }
     }
@@ -61,10 +66,13 @@ impl Search<'_> {
 /// The answer to a query: the category (given, or the majority of the hits) and the hits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Retrieved {
+    /// The given category, or the majority category of the hits.
     pub category: Category,
+    /// The nearest shapes, nearest first.
     pub hits: Vec<Hit>,
 }
 
+/// The shape index: one unit key per shape, searched by Euclidean distance.
 #[derive(Debug, Clone)]
 pub struct RetrievalIndex {
     config: EmbeddingNetConfig,
@@ -109,22 +117,27 @@ impl RetrievalIndex {
         Ok(RetrievalIndex { config, keys, shapes: ids })
     }
 
+    /// The embedding network's config the keys come from.
     pub fn config(&self) -> &EmbeddingNetConfig {
         &self.config
     }
 
+    /// Key dimension D.
     pub fn dim(&self) -> usize {
         self.config.dim
     }
 
+    /// Number of shapes.
     pub fn len(&self) -> usize {
         self.shapes.len()
     }
 
+    /// Whether the index holds no shape.
     pub fn is_empty(&self) -> bool {
         self.shapes.is_empty()
     }
 
+    /// The shapes, in key order.
     pub fn shapes(&self) -> &[ShapeKey] {
         &self.shapes
     }
@@ -189,10 +202,12 @@ impl RetrievalIndex {
         Ok(Retrieved { category, hits })
     }
 
+    /// The keys file in `dir`.
     pub fn keys_path(dir: &Path) -> PathBuf {
         dir.join(INDEX_KEYS_FILE)
     }
 
+    /// The metadata file in `dir`.
     pub fn meta_path(dir: &Path) -> PathBuf {
         dir.join(INDEX_META_FILE)
     }
@@ -223,6 +238,7 @@ impl RetrievalIndex {
         }
     }
 
+    /// Reads an index saved by `save` (version 1 or 2) from `dir`.
     pub fn load(dir: impl AsRef<Path>) -> Result<Self> {
         let dir = dir.as_ref();
         let meta_path = Self::meta_path(dir);

@@ -19,10 +19,16 @@ pub enum MetricLoss {
     /// `J_ij = log(sum_{k in N(i)} exp(m - D_ik) + sum_{l in N(j)} exp(m - D_jl)) + D_ij`,
     /// and the loss is `1 / (2 |P|) sum_{(i,j) in P} max(0, J_ij)^2`, with `D` the Euclidean
     /// distance and `N(i)` the items of another label than `i`.
-    LiftedStructured { margin: f64 },
+    LiftedStructured {
+        /// The margin `m`.
+        margin: f64,
+    },
     /// Batch-hard triplet loss (Hermans et al. 2017): per anchor,
     /// `max(0, max_{p in P(a)} D_ap - min_{n in N(a)} D_an + m)`, averaged over anchors.
-    Triplet { margin: f64 },
+    Triplet {
+        /// The margin `m`.
+        margin: f64,
+    },
 }
 
 impl Default for MetricLoss {

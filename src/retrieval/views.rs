@@ -18,12 +18,14 @@ pub struct ViewSet {
 pub struct ViewSelection {
     /// Views `first..first + count` of `renderings.txt` (fewer if a shape has fewer).
     pub first: usize,
+    /// Number of views per shape, at most.
     pub count: usize,
     /// Resize each view to this square side (RGBA, bilinear); `None` keeps the file's size.
     pub side: Option<u32>,
 }
 
 impl ViewSelection {
+    /// Every view at the file's size.
     pub fn all() -> Self {
         ViewSelection { first: 0, count: usize::MAX, side: None }
     }
@@ -97,22 +99,27 @@ impl ViewSet {
         Ok((r.key.clone(), views))
     }
 
+    /// Number of shapes.
     pub fn len(&self) -> usize {
         self.shapes.len()
     }
 
+    /// Whether the set holds no shape.
     pub fn is_empty(&self) -> bool {
         self.shapes.is_empty()
     }
 
+    /// The shapes, in set order.
     pub fn shapes(&self) -> &[ShapeKey] {
         &self.shapes
     }
 
+    /// The views of shape `shape` (its index in the set).
     pub fn views(&self, shape: usize) -> &[RgbaImage] {
         &self.views[shape]
     }
 
+    /// Number of views over all shapes.
     pub fn view_count(&self) -> usize {
         self.views.iter().map(Vec::len).sum()
     }

@@ -35,16 +35,21 @@ pub const PARTIAL_PREFIX: &str = ".partial-";
 /// Where a ChaCha8 generator stands: with it, the stream continues exactly.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RngState {
+    /// The generator's 32-byte seed.
     pub seed: [u8; 32],
+    /// The generator's stream.
     pub stream: u64,
+    /// The word position within the stream.
     pub word_pos: u128,
 }
 
 impl RngState {
+    /// The state of `rng`.
     pub fn capture(rng: &ChaCha8Rng) -> Self {
         RngState { seed: rng.get_seed(), stream: rng.get_stream(), word_pos: rng.get_word_pos() }
     }
 
+    /// A generator at this state.
     pub fn restore(&self) -> ChaCha8Rng {
         use rand::SeedableRng;
         let mut rng = ChaCha8Rng::from_seed(self.seed);
@@ -57,7 +62,9 @@ impl RngState {
 /// The best validation figure so far and the step that reached it (lower is better).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct BestMetric {
+    /// The step of the best validation.
     pub step: u64,
+    /// Its validation figure.
     pub value: f64,
 }
 
@@ -83,11 +90,15 @@ pub struct CheckpointStore {
 
 /// What [`CheckpointStore::load`] gives back.
 pub struct Restored<M> {
+    /// The model, with the checkpoint's weights.
     pub model: M,
+    /// The optimizer, with the checkpoint's state.
     pub optimizer: ModuleOptimizer,
     /// Restored when one was given to load into.
     pub scheduler: Option<ModuleLrScheduler>,
+    /// The loop state of the checkpoint.
     pub state: LoopState,
+    /// The checkpoint's folder.
     pub path: PathBuf,
 }
 
@@ -100,6 +111,7 @@ impl CheckpointStore {
         Ok(CheckpointStore { dir: run_dir.as_ref().join(CHECKPOINT_DIR), keep_last })
     }
 
+    /// The checkpoints' folder (`RUN/checkpoints`).
     pub fn dir(&self) -> &Path {
         &self.dir
     }

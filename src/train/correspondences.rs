@@ -24,6 +24,7 @@ pub struct CorrespondenceStore {
 }
 
 impl CorrespondenceStore {
+    /// A store of the matchings under `dir`.
     pub fn new(dir: impl Into<PathBuf>) -> Self {
         CorrespondenceStore { dir: dir.into() }
     }
@@ -38,6 +39,7 @@ impl CorrespondenceStore {
         Ok(Self::new(cache.dir().join("correspondences").join(format!("emd-exact-{hash:016x}"))))
     }
 
+    /// The store's folder.
     pub fn dir(&self) -> &Path {
         &self.dir
     }

@@ -49,7 +49,12 @@ pub enum TemplateChoice {
     /// DeformNet's: one of the 5 shapes nearest in the retrieval embedding, same category,
     /// never the target; with `random_fraction` of the draws replaced by a random shape of the
     /// category. `index` names the retrieval run.
-    Retrieval { index: std::path::PathBuf, random_fraction: f64 },
+    Retrieval {
+        /// The retrieval run (its index and embedding network).
+        index: std::path::PathBuf,
+        /// The share of draws replaced by a random same-category shape, in `[0, 1]`.
+        random_fraction: f64,
+    },
     /// The paper's "No Rtrv": any shape of the target's category.
     RandomSameCategory,
 }
@@ -57,20 +62,28 @@ pub enum TemplateChoice {
 /// Everything a DeformNet run depends on besides its data and step count.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DeformTrainConfig {
+    /// The network's architecture.
     pub model: DeformNetConfig,
+    /// Weights of the offset regularizers.
     pub regularizer: DeformRegularizerConfig,
+    /// Where the run's templates come from.
     pub templates: TemplateChoice,
     /// Not written when Chamfer, so that runs recorded before the choice existed still resume.
     #[serde(default, skip_serializing_if = "PointLoss::is_chamfer")]
     pub loss: PointLoss,
+    /// Images per step (split over the devices).
     pub batch_size: usize,
     /// Adam's rate until `decay_step`, then `final_learning_rate` (the paper: 5e-4, 5e-5 after 20k).
     pub learning_rate: f64,
+    /// Adam's rate from `decay_step` on.
     pub final_learning_rate: f64,
+    /// The step the learning rate drops to `final_learning_rate` at.
     pub decay_step: usize,
     /// Adam's beta_1 ("momentum term of 0.95") and epsilon (TensorFlow's 1e-8, not burn's 1e-5).
     pub beta_1: f32,
+    /// Adam's epsilon.
     pub epsilon: f32,
+    /// The run's seed (model initialization, the data's shuffle and draws).
     pub seed: u64,
     /// Training metrics are logged every this many steps.
     pub log_every: usize,
@@ -110,6 +123,7 @@ impl DeformTrainConfig {
         }
     }
 
+    /// Checks the config before a run: the model's, the regularizer's and the training settings.
     pub fn validate(&self) -> Result<()> {
         self.model.validate()?;
         self.regularizer.init()?;
@@ -164,7 +178,9 @@ impl DeformTrainConfig {
 /// The training targets and, optionally, held-out shapes for validation (one fixed view and
 /// template each).
 pub struct TrainData {
+    /// The training targets, each with its view and template draws.
     pub train: Arc<ShapeViewDataset>,
+    /// Held-out targets for validation, if any.
     pub validation: Option<Arc<ShapeViewDataset>>,
     /// Where [`PointLoss::EmdCorrespondence`] keeps its matchings (required by that loss).
     pub correspondences: Option<CorrespondenceStore>,
@@ -177,12 +193,16 @@ pub type TrainReport = RunReport<Validation>;
 /// and of a `train` record of `metrics.jsonl` (means over `log_every` steps).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct DeformFigures {
+    /// The training loss: the point-set term plus the weighted regularizers.
     pub loss: f64,
+    /// The Chamfer term.
     pub chamfer: f64,
     /// The EMD term, when it is the loss (the Chamfer is then logged but not trained on).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub emd: Option<f64>,
+    /// The unweighted mean absolute offset.
     pub l1: f64,
+    /// The unweighted smoothness term (squared differences of neighbour offsets).
     pub smoothness: f64,
 }
 

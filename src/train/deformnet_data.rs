@@ -21,6 +21,7 @@ use super::deformnet::DeformTrainConfig;
 
 /// [`TrainData`] and what was left out building it.
 pub struct BuiltTrainData {
+    /// The datasets built.
     pub data: TrainData,
     /// Training shapes that cannot serve as templates (missing or damaged cache entries).
     pub skipped_templates: Vec<Skipped>,

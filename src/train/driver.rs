@@ -107,7 +107,9 @@ pub trait ValidationFigures: Serialize + Clone {
 
 /// One step's gradients, one entry per device the batch was split over, and its figures.
 pub struct StepOutcome<F> {
+    /// The step's gradients, each with the device that computed them.
     pub grads: Vec<(GradientsParams, Device)>,
+    /// The step's figures, averaged into the `train` records.
     pub figures: F,
 }
 
@@ -117,18 +119,25 @@ pub trait TrainTask {
     type Model: Module;
     /// The config recorded in `config.json`.
     type Config: Serialize;
+    /// The figures of one step.
     type Figures: StepFigures;
+    /// The figures of one validation pass.
     type Validation: ValidationFigures;
     /// Top-level fields of [`Self::Config`] that a resumed run may change (the total step count of
     /// a schedule that depends on it); any other difference refuses the resume.
     const RESUME_MAY_CHANGE: &'static [&'static str] = &[];
 
+    /// The task's config (recorded in `config.json`, checked on resume).
     fn config(&self) -> &Self::Config;
+    /// When the run validates, checkpoints and logs.
     fn policy(&self) -> RunPolicy;
     /// The device the model lives on between steps (autodiff), and validates and checkpoints on.
     fn device(&self) -> &Device;
+    /// A freshly initialized model on `device` (seeded by the driver with the policy's seed).
     fn init_model(&self, device: &Device) -> Result<Self::Model>;
+    /// The optimizer, fresh (a resume loads its state from the checkpoint).
     fn optimizer(&self) -> ModuleOptimizer;
+    /// The learning-rate schedule, from step 0 (a resume restores a scheduler's state).
     fn schedule(&self) -> Result<Schedule>;
     /// Items of the data stream consumed after `step` steps (recorded in the checkpoint).
     fn data_position(&self, _step: u64) -> u64 {
@@ -168,8 +177,11 @@ pub struct RunReport<V> {
     pub step: u64,
     /// Steps of this call whose loss was not finite (no update made).
     pub skipped_steps: usize,
+    /// Wall time of this call, in seconds.
     pub seconds: f64,
+    /// The last validation of this call, if it validated.
     pub last_validation: Option<V>,
+    /// The best validation figure of the run so far, with its step.
     pub best: Option<BestMetric>,
 }
 
@@ -177,7 +189,9 @@ pub struct RunReport<V> {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RecordKind {
+    /// A `train` record: the mean step figures since the last one.
     Train,
+    /// A `validation` record: one validation pass.
     Validation,
 }
 

@@ -31,6 +31,7 @@ use crate::{Error, Result};
 
 pub use super::session::{Session, Start};
 
+/// The run's state and report, in the run folder.
 pub const TRAIN_STATE_FILE: &str = "train_state.json";
 /// The optimizer of runs written before `checkpoints/` existed.
 pub const OPTIMIZER_FILE: &str = "optimizer.bpk";
@@ -40,7 +41,9 @@ const KEEP_CHECKPOINTS: usize = 2;
 /// Everything a run depends on (saved in the run's state).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct RetrievalTrainConfig {
+    /// The embedding network's architecture.
     pub net: EmbeddingNetConfig,
+    /// The metric loss on the embeddings.
     pub loss: MetricLoss,
     /// P: shapes per batch.
     pub shapes_per_batch: usize,
@@ -50,7 +53,9 @@ pub struct RetrievalTrainConfig {
     pub steps: usize,
     /// Adam's rate at step 0, decayed by a cosine to 0 at `steps`.
     pub learning_rate: f64,
+    /// The run's seed (model initialization, each step's batch and augmentation).
     pub seed: u64,
+    /// The image augmentation of the training views.
     pub augment: AugmentConfig,
     /// Recall on the held-out views every this many steps (and at the end); 0: only at the end.
     pub eval_every: usize,
@@ -72,6 +77,7 @@ fn default_max_bad_steps() -> usize {
 }
 
 impl RetrievalTrainConfig {
+    /// Defaults for a run of `net` over `steps` steps: 16 shapes x 4 views, Adam at 1e-3.
     pub fn new(net: EmbeddingNetConfig, steps: usize) -> Self {
         RetrievalTrainConfig {
             net,
@@ -135,14 +141,18 @@ impl RetrievalTrainConfig {
 /// One evaluation of the held-out views.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct RecallPoint {
+    /// Steps done at the evaluation.
     pub step: usize,
+    /// Recall at 1 of the held-out views.
     pub recall_at_1: f32,
+    /// Recall at 5 of the held-out views.
     pub recall_at_5: f32,
 }
 
 /// What a run has done so far (the content of `train_state.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrainState {
+    /// The run's config.
     pub config: RetrievalTrainConfig,
     /// Steps done.
     pub step: usize,
@@ -150,6 +160,7 @@ pub struct TrainState {
     /// call (JSON has no NaN: it would be written as `null`).
     #[serde(default)]
     pub recent_loss: Option<f32>,
+    /// Every evaluation of the held-out views so far, in step order.
     pub recalls: Vec<RecallPoint>,
 }
 
@@ -161,6 +172,7 @@ const RECENT_LOSSES: usize = 50;
 /// The figures of one step (and the means of a `train` record).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct RetrievalFigures {
+    /// The step's loss: the metric loss plus the weighted category cross-entropy.
     pub loss: f64,
 }
 
@@ -185,7 +197,9 @@ impl StepFigures for RetrievalFigures {
 /// Recall of the held-out views (see [`split_view_recall`]), one validation pass.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Recall {
+    /// Recall at 1 of the held-out views.
     pub recall_at_1: f32,
+    /// Recall at 5 of the held-out views.
     pub recall_at_5: f32,
 }
 
@@ -437,6 +451,7 @@ pub fn read_run_config(run: &Path) -> Result<RetrievalTrainConfig> {
     }
 }
 
+/// Reads a run's `train_state.json` at `path`.
 pub fn read_state(path: &Path) -> Result<TrainState> {
     crate::io::read_json(path, "a retrieval training state")
 }

@@ -12,7 +12,9 @@ use super::driver::RecordKind;
 
 use crate::{CheckpointProblem, Error, Result};
 
+/// The run's configuration record, in the run folder.
 pub const CONFIG_FILE: &str = "config.json";
+/// The run's metrics log, in the run folder.
 pub const METRICS_FILE: &str = "metrics.jsonl";
 
 /// Records `config` in `run_dir/config.json`, or checks that a resumed run has the same one.
@@ -111,6 +113,7 @@ impl MetricsLog {
         Ok(MetricsLog { path })
     }
 
+    /// The log's file.
     pub fn path(&self) -> &Path {
         &self.path
     }
@@ -153,13 +156,20 @@ impl MetricsLog {
 pub enum MetricsRecord<F, V> {
     /// The mean figures of the steps up to `step` since the record before.
     Train {
+        /// Steps done at the record.
         step: u64,
+        /// The mean step figures.
         figures: F,
+        /// The learning rate of the record's last step.
         learning_rate: f64,
+        /// Training speed over the record's steps (0 in records that lack it).
         steps_per_second: f64,
     },
+    /// One validation pass after `step` steps.
     Validation {
+        /// Steps done at the validation.
         step: u64,
+        /// The validation's figures.
         validation: V,
     },
 }

@@ -3,7 +3,9 @@
 /// Start a run afresh (the folder must not hold one) or continue the one in the folder.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Start {
+    /// A new run (refused in a folder that holds one).
     Fresh,
+    /// Continue the run in the folder from its newest usable checkpoint.
     Resume,
 }
 
@@ -11,6 +13,7 @@ pub enum Start {
 /// checkpoint, to resume later) before the config's step count.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Session {
+    /// Fresh or resume.
     pub start: Start,
     /// At most this many steps in this call.
     pub max_steps: Option<usize>,
@@ -19,6 +22,7 @@ pub struct Session {
 }
 
 impl Session {
+    /// A call that starts as `start` and runs to the config's step count.
     pub fn to_end(start: Start) -> Self {
         Session { start, max_steps: None, max_seconds: None }
     }

@@ -20,9 +20,13 @@ use crate::ops::host::read_vec;
 pub struct CategoryValidation {
     /// Serialized as the category's name.
     pub category: Category,
+    /// Mean Chamfer of the deformed templates to the targets.
     pub chamfer: f64,
+    /// Mean Chamfer of the undeformed templates to the targets.
     pub template_chamfer: f64,
+    /// `chamfer / template_chamfer` (NaN when the template's is 0).
     pub ratio: f64,
+    /// Items of the category validated.
     pub items: usize,
 }
 
@@ -30,11 +34,15 @@ pub struct CategoryValidation {
 /// distances, mean over each cloud's points, both directions summed).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Validation {
+    /// Mean Chamfer of the deformed templates to the targets, over all items.
     pub chamfer: f64,
+    /// Mean Chamfer of the undeformed templates to the targets, over all items.
     pub template_chamfer: f64,
     /// `chamfer / template_chamfer`: below 1 when the deformation helps.
     pub ratio: f64,
+    /// Items validated.
     pub items: usize,
+    /// The same per category, for the categories with items.
     pub per_category: Vec<CategoryValidation>,
 }
 

@@ -1,3 +1,5 @@
+//! Items into tensor batches.
+
 use burn::prelude::*;
 
 use super::dataset::ShapeViewItem;
@@ -8,6 +10,7 @@ use crate::{Error, Result};
 /// `burn::data::dataloader::batcher::Batcher<I, O>`, which this crate cannot name: that
 /// module only exists with burn's `dataset` feature, which is not enabled.
 pub trait Batcher<I, O>: Send + Sync {
+    /// The batch of `items`, its tensors on `device`.
     fn batch(&self, items: Vec<I>, device: &Device) -> O;
 }
 
@@ -26,17 +29,21 @@ pub struct ShapeViewBatch {
     pub target_points: Tensor<3>,
     /// `[B]` category index ([`crate::data::Category::index`]) of each target.
     pub categories: Tensor<1, Int>,
+    /// The target shape of each item.
     pub targets: Vec<ShapeKey>,
+    /// The template of each item.
     pub templates: Vec<ShapeKey>,
     /// View index of each image.
     pub views: Vec<usize>,
 }
 
 impl ShapeViewBatch {
+    /// Number of items.
     pub fn len(&self) -> usize {
         self.targets.len()
     }
 
+    /// Whether the batch has no item.
     pub fn is_empty(&self) -> bool {
         self.targets.is_empty()
     }

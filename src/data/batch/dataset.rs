@@ -1,3 +1,5 @@
+//! Training items: a view of a target shape with its template, read from the cache.
+
 use std::collections::HashSet;
 use std::sync::{Arc, Mutex};
 
@@ -18,6 +20,7 @@ const VIEW_SALT: u64 = 0x71e3_0c2b;
 /// What a [`ShapeViewDataset`] item contains besides the cache's arrays.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct DatasetConfig {
+    /// How renderings become input images.
     pub image: ImageConfig,
     /// Ground truth from the dense cloud instead of the sparse one.
     pub dense_targets: bool,
@@ -28,20 +31,25 @@ pub struct DatasetConfig {
 /// One training example: a view of a target shape and the template to deform into it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ShapeViewItem {
+    /// The target shape.
     pub target: ShapeKey,
     /// Index of the view in the shape's `renderings.txt`.
     pub view: usize,
+    /// The template shape.
     pub template: ShapeKey,
     /// `[3 * size * size]` CHW, normalized (see [`ImageConfig`]).
     pub image: Vec<f32>,
+    /// Side of `image`, in pixels.
     pub image_size: u32,
     /// `[R^3]` 0/1 occupancy of the template, `[ix, iy, iz]`.
     pub template_voxels: Vec<f32>,
+    /// Side `R` of the template grid.
     pub voxel_resolution: usize,
     /// `[S * 3]`.
     pub template_points: Vec<f32>,
     /// `[S * C]`, row-major.
     pub template_basis: Vec<f32>,
+    /// Lattice control points `C` per basis row.
     pub control_points: usize,
     /// `[M * 3]` ground truth surface samples of the target.
     pub target_points: Vec<f32>,
@@ -113,14 +121,17 @@ impl ShapeViewDataset {
         self
     }
 
+    /// Number of items (target shapes).
     pub fn len(&self) -> usize {
         self.targets.len()
     }
 
+    /// Whether there is no item.
     pub fn is_empty(&self) -> bool {
         self.targets.is_empty()
     }
 
+    /// The target shapes, in item order.
     pub fn keys(&self) -> impl Iterator<Item = &ShapeKey> {
         self.targets.iter().map(|t| &t.key)
     }
@@ -130,14 +141,17 @@ impl ShapeViewDataset {
         self.targets.get(index).map(|t| &t.key)
     }
 
+    /// The template pool.
     pub fn pool(&self) -> &TemplatePool {
         &self.pool
     }
 
+    /// The preprocessing cache.
     pub fn cache(&self) -> &ShapeCache {
         &self.cache
     }
 
+    /// The dataset's configuration.
     pub fn config(&self) -> &DatasetConfig {
         &self.config
     }

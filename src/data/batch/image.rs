@@ -1,3 +1,5 @@
+//! Input images: loading renderings and normalizing them.
+
 use std::path::Path;
 
 use image::RgbaImage;
@@ -16,6 +18,7 @@ pub struct ImageConfig {
     pub background: [u8; 3],
     /// Per-channel normalization `(v / 255 - mean) / std`; the default maps to [-1, 1].
     pub mean: [f32; 3],
+    /// See `mean`.
     pub std: [f32; 3],
 }
 
@@ -26,6 +29,7 @@ impl Default for ImageConfig {
 }
 
 impl ImageConfig {
+    /// Checks the size is 1 to 4096, the mean finite and the std positive.
     pub fn validate(&self) -> Result<()> {
         if self.size == 0 || self.size > 4096 {
             return Err(Error::InvalidArgument(format!("image size must be 1 to 4096, got {}", self.size)));

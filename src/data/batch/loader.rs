@@ -1,3 +1,5 @@
+//! The prefetching loader of batches.
+
 use std::sync::mpsc::{Receiver, sync_channel};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
@@ -19,9 +21,11 @@ const SHUFFLE_SALT: u64 = 0x5f1e_c0de;
 /// How a [`ShapeViewLoader`] walks its dataset.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct LoaderConfig {
+    /// Items per batch (at least 1).
     pub batch_size: usize,
     /// Reshuffle every epoch (seeded by `seed` and the epoch); otherwise dataset order.
     pub shuffle: bool,
+    /// Seeds the shuffle.
     pub seed: u64,
     /// Leave out a last batch smaller than `batch_size`.
     pub drop_last: bool,
@@ -47,6 +51,7 @@ pub struct ShapeViewLoader {
 }
 
 impl ShapeViewLoader {
+    /// A loader of `dataset`; an error if `batch_size` is 0.
     pub fn new(dataset: Arc<ShapeViewDataset>, config: LoaderConfig) -> Result<Self> {
         if config.batch_size == 0 {
             return Err(Error::InvalidArgument("batch size must be at least 1".into()));
@@ -54,6 +59,7 @@ impl ShapeViewLoader {
         Ok(ShapeViewLoader { dataset, config, failures: Arc::new(Mutex::new(Vec::new())) })
     }
 
+    /// The dataset.
     pub fn dataset(&self) -> &ShapeViewDataset {
         &self.dataset
     }

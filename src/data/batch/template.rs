@@ -1,3 +1,5 @@
+//! Templates: the pool they are drawn from and the samplers that pick them.
+
 use std::collections::HashMap;
 use std::path::Path;
 
@@ -23,6 +25,7 @@ pub struct TemplatePool {
 }
 
 impl TemplatePool {
+    /// A pool of `keys` (sorted, duplicates removed).
     pub fn new(mut keys: Vec<ShapeKey>) -> Self {
         keys.sort();
         keys.dedup();
@@ -53,14 +56,17 @@ impl TemplatePool {
         (Self::new(keys), skipped)
     }
 
+    /// The pool's shapes, sorted.
     pub fn keys(&self) -> &[ShapeKey] {
         &self.keys
     }
 
+    /// Number of shapes.
     pub fn len(&self) -> usize {
         self.keys.len()
     }
 
+    /// Whether the pool is empty.
     pub fn is_empty(&self) -> bool {
         self.keys.is_empty()
     }
@@ -70,6 +76,7 @@ impl TemplatePool {
         &self.by_category[category.index()]
     }
 
+    /// Position of `key` in `keys`, if in the pool.
     pub fn position(&self, key: &ShapeKey) -> Option<usize> {
         self.keys.binary_search(key).ok()
     }
@@ -92,6 +99,7 @@ fn draw(seed: u64, target: &ShapeKey, epoch: u64, n: usize) -> usize {
 /// (the target only when it is its category's sole shape), drawn afresh each epoch.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RandomSameCategory {
+    /// Seeds the draws.
     pub seed: u64,
 }
 
@@ -122,15 +130,18 @@ impl TemplateSampler for RandomSameCategory {
 /// ids or names); several lines for one target list its candidates.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
 pub struct PairsTable {
+    /// Seeds the draws.
     pub seed: u64,
     pairs: HashMap<ShapeKey, Vec<ShapeKey>>,
 }
 
 impl PairsTable {
+    /// A table of `pairs` (candidates per target).
     pub fn new(seed: u64, pairs: HashMap<ShapeKey, Vec<ShapeKey>>) -> Self {
         PairsTable { seed, pairs }
     }
 
+    /// Reads a pairs file (format above).
     pub fn read(path: impl AsRef<Path>, seed: u64) -> Result<Self> {
         let mut pairs: HashMap<ShapeKey, Vec<ShapeKey>> = HashMap::new();
         let usage = "`<target category> <target id> <template category> <template id>`";
@@ -163,9 +174,13 @@ impl TemplateSampler for PairsTable {
 /// `(target, epoch)`; when the drawn sampler has nothing for the target, the other one is asked.
 /// Used to mix retrieved templates with random ones of the same category while training.
 pub struct Mixture {
+    /// The sampler drawn with probability `first_fraction`.
     pub first: Box<dyn TemplateSampler>,
+    /// The sampler drawn otherwise.
     pub second: Box<dyn TemplateSampler>,
+    /// Probability of drawing from `first`, in `[0, 1]`.
     pub first_fraction: f64,
+    /// Seeds the choice between the two.
     pub seed: u64,
 }
 

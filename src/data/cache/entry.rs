@@ -1,3 +1,5 @@
+//! One shape's `.npz` cache file: its arrays, written, checked and read.
+
 use std::path::Path;
 
 use npyz::npz::NpzArchive;
@@ -15,7 +17,6 @@ pub enum VoxelSource {
     Voxelized,
 }
 
-/// Everything the cache stores for one shape (see the table in [`crate::data::cache`]).
 /// Which surface samples of a cached shape to read.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum SampleSet {
@@ -25,6 +26,7 @@ pub enum SampleSet {
     Dense,
 }
 
+/// Everything the cache stores for one shape (see the table in `crate::data::cache`).
 #[derive(Debug, Clone, PartialEq)]
 pub struct CachedShape {
     /// `[S * 3]` sparse surface samples.
@@ -37,6 +39,7 @@ pub struct CachedShape {
     pub voxel_translate: [f32; 3],
     /// Grid `scale` (side of the cube it covers).
     pub voxel_scale: f32,
+    /// Where `voxels` came from.
     pub voxel_source: VoxelSource,
     /// Box of the FFD lattice.
     pub ffd_box: Aabb,

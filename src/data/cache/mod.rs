@@ -57,6 +57,7 @@ impl Default for PrepareConfig {
 }
 
 impl PrepareConfig {
+    /// Checks the point counts, voxel resolution and FFD degrees are in range.
     pub fn validate(&self) -> Result<()> {
         if self.sparse_points == 0 || self.dense_points == 0 {
             return Err(Error::InvalidArgument(format!(
@@ -153,10 +154,12 @@ impl ShapeCache {
         Ok(ShapeCache { dir: dir.to_path_buf(), config: config.clone() })
     }
 
+    /// The cache folder.
     pub fn dir(&self) -> &Path {
         &self.dir
     }
 
+    /// The configuration the cache was built with.
     pub fn config(&self) -> &PrepareConfig {
         &self.config
     }

@@ -1,3 +1,5 @@
+//! Building the cache: each shape's samples, occupancy grid and FFD basis, from its mesh and binvox.
+
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -16,18 +16,26 @@ use crate::geometry::primitives::cuboid;
 /// The kind of airplane.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Kind {
+    /// An airliner (engines under the wings).
     Airliner,
+    /// A fighter jet.
     Fighter,
+    /// A propeller plane.
     Prop,
+    /// A business jet (engines on the rear fuselage).
     Bizjet,
 }
 
 /// The tail's layout.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Tail {
+    /// A fin, with the tailplane on the fuselage.
     Conventional,
+    /// A T-tail: the tailplane on top of the fin.
     T,
+    /// Two canted fins over the tailplane.
     TwinFin,
+    /// A V-tail: two canted fins and no tailplane.
     V,
 }
 
@@ -52,8 +60,11 @@ params! {
         pub twin_fin_cant: Range<f32>,
         /// Cant of the halves of a V-tail from the vertical, degrees.
         pub v_tail_cant: Range<f32>,
+        /// Airliner engines.
         pub airliner_engines: AirlinerEngines,
+        /// Business jet engines.
         pub bizjet_engines: BizjetEngines,
+        /// Propellers of propeller planes.
         pub propellers: Propellers,
     }
 }
@@ -321,6 +332,7 @@ impl TailSize {
     }
 }
 
+/// Draws and builds one airplane.
 pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let p = &AIRPLANE;
     let kind = d.pick(&p.kind);

@@ -8,12 +8,14 @@ use crate::{Error, Result};
 /// Faces smaller than this (in the unit-diagonal frame) count as degenerate.
 pub const MIN_FACE_AREA: f32 = 1e-9;
 
+/// The parts of a shape collected so far, merged into one mesh.
 #[derive(Default)]
 pub struct Assembly {
     mesh: Option<TriMesh>,
 }
 
 impl Assembly {
+    /// An empty assembly.
     pub fn new() -> Assembly {
         Assembly::default()
     }

@@ -15,21 +15,32 @@ use crate::geometry::primitives::cuboid;
 /// What holds the seat up, at both ends.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Support {
+    /// Legs at both ends (and sometimes in the middle).
     Legs,
+    /// End slabs.
     Slabs,
+    /// Trestles.
     Trestles,
+    /// Tube frames.
     Frames,
 }
 
 params! {
     /// A bench's parameters, in the order of the parts built.
     pub struct BenchParams {
+        /// The seat.
         pub seat: SeatParams,
+        /// Legs.
         pub legs: LegParams,
+        /// End slabs.
         pub slabs: SlabParams,
+        /// Trestles.
         pub trestles: TrestleParams,
+        /// Tube frames.
         pub frames: FrameParams,
+        /// The back.
         pub back: BackParams,
+        /// Armrests.
         pub arms: ArmParams,
         /// Colours.
         pub palette: Palette,
@@ -212,6 +223,7 @@ impl Seat {
     }
 }
 
+/// Draws and builds one bench.
 pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let p = &BENCH;
     let len = d.draw(&p.seat.length);

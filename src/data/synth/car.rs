@@ -14,12 +14,19 @@ use crate::geometry::primitives::cuboid;
 /// The body type.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Body {
+    /// A sedan.
     Sedan,
+    /// A hatchback.
     Hatchback,
+    /// A station wagon.
     Wagon,
+    /// An SUV.
     Suv,
+    /// A van.
     Van,
+    /// A sports car.
     Sports,
+    /// A pickup truck.
     Pickup,
 }
 
@@ -201,6 +208,7 @@ impl Size {
     }
 }
 
+/// Draws and builds one car.
 pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let p = &CAR;
     let body = d.pick(&p.body);

@@ -17,9 +17,13 @@ use crate::geometry::primitives::{cuboid, uv_sphere};
 /// What the seat stands on.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Base {
+    /// Four legs.
     FourLegs,
+    /// An office swivel base.
     Swivel,
+    /// A sled base.
     Sled,
+    /// A single pedestal.
     Pedestal,
 }
 
@@ -28,6 +32,7 @@ pub enum Base {
 pub enum Leg {
     /// A square beam, slightly tapered towards the foot.
     Square,
+    /// A round beam.
     Round,
     /// A round leg whose foot is 55 % of its top.
     Tapered,
@@ -36,21 +41,32 @@ pub enum Leg {
 /// The back's construction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Back {
+    /// A solid panel.
     Solid,
+    /// A top rail over vertical slats.
     Slats,
+    /// A top rail over horizontal rails.
     Rails,
 }
 
 params! {
     /// A chair's parameters, in the order of the parts built.
     pub struct ChairParams {
+        /// The seat.
         pub seat: SeatParams,
+        /// Four legs.
         pub legs: LegParams,
+        /// The swivel base.
         pub swivel: SwivelParams,
+        /// The sled base.
         pub sled: SledParams,
+        /// The pedestal.
         pub pedestal: PedestalParams,
+        /// The back.
         pub back: BackParams,
+        /// Armrests.
         pub arms: ArmParams,
+        /// The seat cushion.
         pub cushion: CushionParams,
         /// Colours.
         pub palette: Palette,
@@ -313,6 +329,7 @@ impl Seat {
     }
 }
 
+/// Draws and builds one chair.
 pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let p = &CHAIR;
     let w = d.draw(&p.seat.width);

@@ -60,7 +60,9 @@ impl Default for SynthConfig {
 pub struct SynthSummary {
     /// Roots to pass to the loaders ([`DatasetRoots::synthetic`] of `out`).
     pub roots: DatasetRoots,
+    /// Shapes written.
     pub shapes: usize,
+    /// Images written.
     pub images: usize,
 }
 

@@ -7,11 +7,13 @@ use rand_chacha::ChaCha8Rng;
 
 use super::params::{Chance, Palette};
 
+/// The random draws of one shape, from a seeded ChaCha8 generator.
 pub struct Dice {
     rng: ChaCha8Rng,
 }
 
 impl Dice {
+    /// Draws from `rng`.
     pub fn new(rng: ChaCha8Rng) -> Dice {
         Dice { rng }
     }

@@ -35,8 +35,11 @@ use crate::geometry::TriMesh;
 /// summary of its parameters.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SynthShape {
+    /// The normalised mesh.
     pub mesh: TriMesh,
+    /// The colour to render it in, RGB.
     pub color: [u8; 3],
+    /// A one-line summary of its parameters.
     pub description: String,
 }
 

@@ -15,7 +15,9 @@ pub struct Chance(pub f32);
 /// The colours a category is painted in; each channel is jittered by up to `jitter`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Palette {
+    /// The base colours, RGB.
     pub colors: &'static [[u8; 3]],
+    /// Largest change of each channel, in 0-255 steps.
     pub jitter: f32,
 }
 
@@ -24,6 +26,7 @@ pub struct Palette {
 pub struct Row {
     /// The field's path in its table, like `seat.width`.
     pub name: String,
+    /// The field's value, formatted for the table.
     pub value: String,
     /// The field's doc comment.
     pub meaning: String,

@@ -262,10 +262,12 @@ pub fn symmetric_offsets(n: usize, spacing: f32) -> (Vec<f32>, bool) {
     (offsets, n % 2 == 1)
 }
 
+/// The sum `a + b`.
 pub fn add(a: Vec3, b: Vec3) -> Vec3 {
     [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
 }
 
+/// `a` scaled by `s`.
 pub fn scale(a: Vec3, s: f32) -> Vec3 {
     [a[0] * s, a[1] * s, a[2] * s]
 }

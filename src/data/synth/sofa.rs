@@ -15,8 +15,11 @@ use crate::geometry::primitives::cuboid;
 /// The arms' shape.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Arm {
+    /// No arms.
     None,
+    /// A box.
     Box,
+    /// A slim panel.
     Slim,
     /// A box with a cylinder along its top.
     Rolled,
@@ -27,9 +30,13 @@ pub enum Arm {
 params! {
     /// A sofa's parameters, in the order of the parts built.
     pub struct SofaParams {
+        /// The seat cushions.
         pub seats: SeatParams,
+        /// The base.
         pub base: BaseParams,
+        /// The back.
         pub back: BackParams,
+        /// The arms.
         pub arms: ArmParams,
         /// Colours.
         pub palette: Palette,
@@ -185,6 +192,7 @@ impl Sofa {
     }
 }
 
+/// Draws and builds one sofa.
 pub fn build(d: &mut Dice) -> Result<SynthShape> {
     let p = &SOFA;
     let s = draw_sofa(d, p);

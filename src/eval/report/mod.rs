@@ -19,8 +19,11 @@ use crate::{Error, Result};
 /// An ablation variant as `results.json` records it.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct VariantRun {
+    /// The variant's name.
     pub name: String,
+    /// The variant's run.
     pub run: PathBuf,
+    /// The step of the checkpoint evaluated.
     pub step: u64,
 }
 
@@ -29,31 +32,47 @@ pub struct VariantRun {
 pub struct RunHeader {
     /// The dataset's roots, each with its name ("ShapeNetCore", ...).
     pub dataset: Vec<(String, PathBuf)>,
+    /// The split evaluated (the test split).
     pub split: Subset,
+    /// Test shapes evaluated.
     pub test_shapes: usize,
+    /// Views evaluated per test shape.
     pub views_per_shape: usize,
     /// Measured clouds, over every method.
     pub images: usize,
+    /// Ours' run.
     pub checkpoint: PathBuf,
+    /// The step of Ours' checkpoint.
     pub checkpoint_step: u64,
+    /// The No Rtrv run, if any.
     pub no_retrieval_checkpoint: Option<PathBuf>,
+    /// The step of the No Rtrv checkpoint.
     pub no_retrieval_step: Option<u64>,
+    /// The EMD-trained run (Table 3), if any.
     pub emd_checkpoint: Option<PathBuf>,
+    /// The step of the EMD-trained checkpoint.
     pub emd_step: Option<u64>,
+    /// The ablation variants (Table 2).
     pub variants: Vec<VariantRun>,
+    /// The retrieval run that drew the templates.
     pub retrieval: PathBuf,
+    /// Wall time of the evaluation, in seconds.
     pub seconds: f64,
+    /// How the evaluation was asked for (the command line).
     pub command: String,
 }
 
 /// The content of `results.json`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResultsFile {
+    /// What was compared, on which data.
     pub run: RunHeader,
+    /// The tables' rows, per table, method and category.
     pub rows: Vec<ResultRow>,
     /// Ours and Rtrv on the dense samples (absent from files older than the dense table).
     #[serde(default)]
     pub dense: Vec<DenseRow>,
+    /// Every measured image's metrics.
     pub items: Vec<ItemResult>,
 }
 
@@ -82,17 +101,22 @@ pub struct GridMeshes {
     pub item: usize,
     /// `CATEGORY-TARGET`, the deformed mesh's file stem.
     pub name: String,
+    /// The template's mesh, undeformed.
     pub template: TriMesh,
+    /// The template's mesh, deformed by the image's offsets.
     pub deformed: TriMesh,
+    /// The ground truth's mesh.
     pub truth: TriMesh,
 }
 
 /// `(step, value)` series of the evaluated run's metrics log.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrainingCurves {
+    /// The metrics log read.
     pub log: PathBuf,
     /// The Chamfer term of the training loss, per log interval.
     pub train: Vec<(f64, f64)>,
+    /// The deformed template's validation Chamfer, per validation.
     pub validation: Vec<(f64, f64)>,
     /// The undeformed template's validation Chamfer.
     pub template: Vec<(f64, f64)>,
@@ -121,6 +145,7 @@ impl TrainingCurves {
 /// Everything an evaluation's report shows.
 #[derive(Debug, Clone, PartialEq)]
 pub struct EvalReport {
+    /// What `results.json` holds.
     pub results: ResultsFile,
     /// Points per cloud of the tables (the cache's sparse samples).
     pub sparse_points: usize,
@@ -130,6 +155,7 @@ pub struct EvalReport {
     pub grid_inputs: Vec<RgbaImage>,
     /// The grid images whose template and truth meshes the dataset holds.
     pub meshes: Vec<GridMeshes>,
+    /// The evaluated run's training curves, if its metrics log is readable.
     pub training: Option<TrainingCurves>,
 }
 

@@ -16,7 +16,9 @@ pub use write::{write_ply_mesh, write_ply_points};
 /// The encoding [`write_ply_points`] and [`write_ply_mesh`] write (readers take any).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PlyFormat {
+    /// ASCII text.
     Ascii,
+    /// Little-endian binary.
     BinaryLittleEndian,
 }
 

@@ -10,18 +10,22 @@ pub(super) const INDEX_NAMES: [&str; 2] = ["vertex_indices", "vertex_index"];
 /// One vertex: `x y z nx ny nz` (the normal stays zero when the file has none).
 #[derive(Debug, Default, Clone, Copy)]
 pub(super) struct VertexRow {
+    /// `x y z nx ny nz`.
     pub v: [f32; 6],
 }
 
 const VERTEX_FIELDS: [&str; 6] = ["x", "y", "z", "nx", "ny", "nz"];
 
 impl VertexRow {
+    /// A vertex at `p` with normal `n`.
     pub fn new_with(p: Vec3, n: Vec3) -> Self {
         VertexRow { v: [p[0], p[1], p[2], n[0], n[1], n[2]] }
     }
+    /// The position.
     pub fn p(&self) -> Vec3 {
         [self.v[0], self.v[1], self.v[2]]
     }
+    /// The normal (zero when the file has none).
     pub fn n(&self) -> Vec3 {
         [self.v[3], self.v[4], self.v[5]]
     }
@@ -56,6 +60,7 @@ impl PropertyAccess for VertexRow {
 /// One face's corner list, kept in the integer type the file declares.
 #[derive(Debug, Default)]
 pub(super) struct FaceRow {
+    /// Indices the file stores as `int`, in corner order.
     pub ints: Vec<i32>,
     uints: Vec<u32>,
     /// Indices of the narrower integer types, widened.
@@ -64,6 +69,7 @@ pub(super) struct FaceRow {
 }
 
 impl FaceRow {
+    /// A face of the three corners `t`.
     pub fn from_triangle(t: [i32; 3]) -> Self {
         FaceRow { ints: t.to_vec(), ..Default::default() }
     }

@@ -12,15 +12,18 @@ pub struct BranchWidths {
     pub ones: usize,
     /// 1x1 reduction before the 3x3 convolution, then the 3x3 output.
     pub threes_reduce: usize,
+    /// 3x3 branch output.
     pub threes: usize,
     /// 1x1 reduction before the 5x5 convolution, then the 5x5 output.
     pub fives_reduce: usize,
+    /// 5x5 branch output.
     pub fives: usize,
     /// 1x1 projection after the 3x3 max pool.
     pub pool_proj: usize,
 }
 
 impl BranchWidths {
+    /// Widths from the 1x1 branch, `[reduce, out]` of the 3x3 and 5x5 branches, and the pool projection.
     pub const fn new(ones: usize, threes: [usize; 2], fives: [usize; 2], pool_proj: usize) -> Self {
         BranchWidths {
             ones,
@@ -42,12 +45,15 @@ impl BranchWidths {
 /// same resolution, concatenated along channels.
 #[derive(Config, Debug)]
 pub struct InceptionBlockConfig {
+    /// Channels of the block's input.
     pub in_channels: usize,
+    /// Output channels of the four branches.
     pub widths: BranchWidths,
     /// Group normalization with this many groups instead of batch normalization.
     pub group_norm: Option<usize>,
 }
 
+/// See `InceptionBlockConfig`.
 #[derive(Module, Debug)]
 pub struct InceptionBlock {
     ones: ConvBnRelu,
@@ -58,6 +64,7 @@ pub struct InceptionBlock {
 }
 
 impl InceptionBlockConfig {
+    /// A fresh, randomly initialized block.
     pub fn init(&self, device: &Device) -> InceptionBlock {
         let w = &self.widths;
         let conv =

@@ -11,16 +11,20 @@ use crate::ops::conv::Conv2dFast;
 /// on its own, so results do not depend on how a batch is split (several devices, batch 1).
 #[derive(Config, Debug)]
 pub struct ConvBnReluConfig {
+    /// Input channels.
     pub in_channels: usize,
+    /// Output channels.
     pub out_channels: usize,
     /// Square kernel side (odd).
     pub kernel: usize,
+    /// Stride of the convolution (both axes).
     #[config(default = 1)]
     pub stride: usize,
     /// Groups of a group normalization instead of batch normalization (must divide `out_channels`).
     pub group_norm: Option<usize>,
 }
 
+/// See `ConvBnReluConfig`.
 #[derive(Module, Debug)]
 pub struct ConvBnRelu {
     conv: Conv2d,

@@ -15,7 +15,9 @@ use super::conv::{ConvBnRelu, ConvBnReluConfig};
 pub struct InceptionTrunkConfig {
     /// Side of the square input image.
     pub input_size: usize,
+    /// Kernel side of the first (stride-2) stem convolution (odd).
     pub stem_kernel: usize,
+    /// Output channels of the first stem convolution, then of its 3x3 convolution.
     pub stem_channels: [usize; 2],
     /// Inception blocks per stage; a max pool separates consecutive stages.
     pub stages: Vec<Vec<BranchWidths>>,
@@ -25,6 +27,7 @@ pub struct InceptionTrunkConfig {
     pub group_norm: Option<usize>,
 }
 
+/// See `InceptionTrunkConfig`.
 #[derive(Module, Debug)]
 pub struct InceptionTrunk {
     stem: Vec<ConvBnRelu>,
@@ -75,6 +78,7 @@ impl InceptionTrunkConfig {
         self.stages.iter().flatten().last().map_or(self.stem_channels[1], BranchWidths::out_channels)
     }
 
+    /// Checks the input size, the stem kernel, the widths and the group count.
     pub fn validate(&self) -> crate::Result<()> {
         let widths_ok =
             self.stages.iter().flatten().all(|w| {
@@ -99,6 +103,7 @@ impl InceptionTrunkConfig {
         Ok(())
     }
 
+    /// A fresh, randomly initialized trunk.
     pub fn init(&self, device: &Device) -> InceptionTrunk {
         let [c0, c1] = self.stem_channels;
         let stem = vec![

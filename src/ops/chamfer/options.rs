@@ -63,15 +63,18 @@ impl Default for ChamferOptions {
 }
 
 impl ChamferOptions {
+    /// pytorch3d's defaults, as `Default`.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Points of each item of `x` in use (`[B]`, each in `1..=N`).
     pub fn with_x_lengths(mut self, lengths: Vec<usize>) -> Self {
         self.x_lengths = Some(lengths);
         self
     }
 
+    /// Points of each item of `y` in use (`[B]`, each in `1..=M`).
     pub fn with_y_lengths(mut self, lengths: Vec<usize>) -> Self {
         self.y_lengths = Some(lengths);
         self
@@ -83,31 +86,37 @@ impl ChamferOptions {
         self
     }
 
+    /// Non-negative weight of each item (`[B]`).
     pub fn with_weights(mut self, weights: Vec<f32>) -> Self {
         self.weights = Some(weights);
         self
     }
 
+    /// The reduction over the points of each item and direction.
     pub fn with_point_reduction(mut self, reduction: PointReduction) -> Self {
         self.point_reduction = reduction;
         self
     }
 
+    /// The reduction over the items.
     pub fn with_batch_reduction(mut self, reduction: BatchReduction) -> Self {
         self.batch_reduction = reduction;
         self
     }
 
+    /// The point-to-point distance.
     pub fn with_norm(mut self, norm: ChamferNorm) -> Self {
         self.norm = norm;
         self
     }
 
+    /// Only `x -> y` when true, both directions when false.
     pub fn with_single_directional(mut self, single: bool) -> Self {
         self.single_directional = single;
         self
     }
 
+    /// Normal term `1 - |cos|` when true, `1 - cos` when false.
     pub fn with_abs_cosine(mut self, abs_cosine: bool) -> Self {
         self.abs_cosine = abs_cosine;
         self

@@ -14,7 +14,12 @@ pub enum ChamferValue {
     Reduced(Tensor<1>),
     /// Point reduction none: the value of each point of `x` (`[B, N]`) and, unless
     /// single-directional, of each point of `y` (`[B, M]`). Weighted; 0 on padding.
-    PerPoint { x: Tensor<2>, y: Option<Tensor<2>> },
+    PerPoint {
+        /// `[B, N]`: the value of each point of `x`.
+        x: Tensor<2>,
+        /// `[B, M]`: the value of each point of `y`; `None` when single-directional.
+        y: Option<Tensor<2>>,
+    },
 }
 
 impl ChamferValue {

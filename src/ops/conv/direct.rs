@@ -55,8 +55,11 @@ pub trait DirectConv3dOps: Backend {
 /// A convolution's stride and padding (per axis z, y, x) and the layout of its volumes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Conv {
+    /// Step of the kernel per axis (z, y, x).
     pub stride: [usize; 3],
+    /// Zero padding on both sides per axis (z, y, x).
     pub padding: [usize; 3],
+    /// Layout of the input, gradient and output volumes.
     pub layout: Layout,
 }
 

@@ -8,6 +8,7 @@ use crate::{Error, Result};
 /// Stride, padding and extra output size of a transposed 3D convolution, per axis (z, y, x).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TransposeGeometry {
+    /// Step in the output between neighbouring input cells, per axis.
     pub stride: [usize; 3],
     /// Cropped from both sides of the full output.
     pub padding: [usize; 3],

@@ -32,10 +32,12 @@ impl EmdCorrespondence {
         Ok(EmdCorrespondence { matching })
     }
 
+    /// `matching[i]`: the target point matched to template point `i`.
     pub fn matching(&self) -> &[usize] {
         &self.matching
     }
 
+    /// Number of pairs (points of either cloud).
     pub fn len(&self) -> usize {
         self.matching.len()
     }

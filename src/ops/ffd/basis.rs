@@ -213,18 +213,22 @@ impl FfdBasis {
         &self.lattice_points
     }
 
+    /// The lattice degree `(l, m, n)`.
     pub fn degree(&self) -> [usize; 3] {
         self.degree
     }
 
+    /// B, the items of the basis.
     pub fn batch_size(&self) -> usize {
         self.basis.dims()[0]
     }
 
+    /// N, the points per item.
     pub fn num_points(&self) -> usize {
         self.basis.dims()[1]
     }
 
+    /// C = `(l+1)(m+1)(n+1)`, the control points.
     pub fn num_control_points(&self) -> usize {
         self.basis.dims()[2]
     }
