@@ -1,7 +1,7 @@
 use rand::{Rng, SeedableRng};
 
 use super::*;
-use crate::io::test_util::{assert_format_err, assert_io_err, put};
+use crate::testing::{assert_format_err, assert_io_err, put};
 
 fn file(dim: &str, runs: &[u8]) -> Vec<u8> {
     let mut b = format!("#binvox 1\ndim {dim}\ntranslate -0.5 0.25 1\nscale 2\ndata\n").into_bytes();

@@ -1,7 +1,7 @@
 use image::{Rgb, Rgba};
 
 use super::*;
-use crate::io::test_util::{assert_format_err, assert_io_err, put};
+use crate::testing::{assert_format_err, assert_io_err, put};
 
 #[test]
 fn compositing_rounds_to_nearest_for_every_value() {

@@ -12,8 +12,6 @@ mod obj_scan;
 mod ply;
 mod points;
 mod table;
-#[cfg(test)]
-mod test_util;
 
 pub use self::image::{ImageOptions, composite, image_to_chw, load_image_rgb, load_image_rgba, write_png};
 pub use atomic::{write_atomic, write_atomic_bytes};

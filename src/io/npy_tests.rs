@@ -1,5 +1,5 @@
 use super::*;
-use crate::io::test_util::{assert_format_err, assert_io_err, put};
+use crate::testing::{assert_format_err, assert_io_err, put};
 
 use crate::testing::refdata;
 

@@ -1,6 +1,6 @@
 use super::*;
 use crate::geometry::primitives::uv_sphere;
-use crate::io::test_util::{assert_format_err, assert_io_err, awkward_points, put, same_bits};
+use crate::testing::{assert_format_err, assert_io_err, awkward_points, put, same_bits};
 
 #[test]
 fn round_trip_is_exact_and_keeps_unused_vertices() {

@@ -78,8 +78,8 @@ pub fn read_mesh(path: impl AsRef<Path>) -> Result<TriMesh> {
 mod tests {
     use super::*;
     use crate::geometry::primitives::cuboid;
-    use crate::io::test_util::{assert_format_err, assert_io_err, awkward_points, same_bits};
     use crate::io::{write_obj, write_ply_mesh};
+    use crate::testing::{assert_format_err, assert_io_err, awkward_points, same_bits};
 
     #[test]
     fn points_round_trip_by_extension() {

@@ -1,7 +1,7 @@
 use super::*;
 use crate::geometry::primitives::uv_sphere;
 use crate::geometry::{PointCloud, TriMesh};
-use crate::io::test_util::{assert_format_err, assert_io_err, awkward_points, put, same_bits};
+use crate::testing::{assert_format_err, assert_io_err, awkward_points, put, same_bits};
 
 const FORMATS: [PlyFormat; 2] = [PlyFormat::Ascii, PlyFormat::BinaryLittleEndian];
 
