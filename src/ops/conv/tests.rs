@@ -255,3 +255,115 @@ fn mismatched_shapes_are_errors_naming_what_was_expected() {
         conv2d(image, Tensor::zeros([2, 5, 3, 3], &device), None, [1; 2], [1; 2], first).unwrap_err().to_string();
     assert!(message.starts_with("conv2d") && message.contains("5 input channels"), "{message}");
 }
+
+/// The same conv3d forward + backward on every backend, against a naive f64 convolution.
+mod cross_backend {
+    use crate::backend::{BackendKind, device, test_wgpu_device};
+    use burn::tensor::Device;
+    use burn::tensor::ops::ConvOptions;
+    use burn::tensor::{Tensor, TensorData, module::conv3d};
+    use rand::{Rng, SeedableRng};
+
+    const C_IN: usize = 4;
+    const C_OUT: usize = 3;
+    const S: usize = 8;
+    const K: usize = 3;
+
+    struct Case {
+        x: Vec<f32>,
+        w: Vec<f32>,
+        b: Vec<f32>,
+        g: Vec<f32>,
+    }
+
+    fn case() -> Case {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        let mut v = |n: usize| (0..n).map(|_| rng.random_range(-1.0f32..1.0)).collect::<Vec<_>>();
+        Case { x: v(C_IN * S * S * S), w: v(C_OUT * C_IN * K * K * K), b: v(C_OUT), g: v(C_OUT * S * S * S) }
+    }
+
+    /// (output, d loss / d x, d loss / d w) with loss = sum(out * g).
+    fn run(device: &Device, c: &Case) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
+        let d = device.clone().autodiff();
+        let x = Tensor::<5>::from_data(TensorData::new(c.x.clone(), [1, C_IN, S, S, S]), &d).require_grad();
+        let w = Tensor::<5>::from_data(TensorData::new(c.w.clone(), [C_OUT, C_IN, K, K, K]), &d).require_grad();
+        let b = Tensor::<1>::from_data(TensorData::new(c.b.clone(), [C_OUT]), &d);
+        let g = Tensor::<5>::from_data(TensorData::new(c.g.clone(), [1, C_OUT, S, S, S]), &d);
+        let out = conv3d(x.clone(), w.clone(), Some(b), ConvOptions::new([1; 3], [1; 3], [1; 3], 1));
+        let loss = (out.clone() * g).sum();
+        let grads = loss.backward();
+        let v = |t: Tensor<5>| t.into_data().convert::<f32>().try_to_vec::<f32>().expect("f32 data");
+        (v(out.inner()), v(x.grad(&grads).expect("x grad")), v(w.grad(&grads).expect("w grad")))
+    }
+
+    /// Naive zero-padded convolution in f64, and its gradient w.r.t. x.
+    fn naive(c: &Case) -> (Vec<f64>, Vec<f64>) {
+        let at = |ci: usize, z: isize, y: isize, x: isize| -> Option<usize> {
+            let r = 0..S as isize;
+            (r.contains(&z) && r.contains(&y) && r.contains(&x))
+                .then(|| ((ci * S + z as usize) * S + y as usize) * S + x as usize)
+        };
+        let mut out = vec![0.0f64; C_OUT * S * S * S];
+        let mut gx = vec![0.0f64; C_IN * S * S * S];
+        for co in 0..C_OUT {
+            for z in 0..S {
+                for y in 0..S {
+                    for x in 0..S {
+                        let o = ((co * S + z) * S + y) * S + x;
+                        let mut acc = c.b[co] as f64;
+                        for ci in 0..C_IN {
+                            for (kz, ky, kx) in
+                                (0..K).flat_map(|a| (0..K).flat_map(move |b| (0..K).map(move |e| (a, b, e))))
+                            {
+                                let src = at(
+                                    ci,
+                                    z as isize + kz as isize - 1,
+                                    y as isize + ky as isize - 1,
+                                    x as isize + kx as isize - 1,
+                                );
+                                if let Some(i) = src {
+                                    let wv = c.w[(((co * C_IN + ci) * K + kz) * K + ky) * K + kx] as f64;
+                                    acc += wv * c.x[i] as f64;
+                                    gx[i] += wv * c.g[o] as f64;
+                                }
+                            }
+                        }
+                        out[o] = acc;
+                    }
+                }
+            }
+        }
+        (out, gx)
+    }
+
+    /// Largest |a - b| / max(1, |b|): absolute near zero, relative for large sums.
+    fn max_abs_diff(a: &[f32], b: &[f32]) -> f32 {
+        assert_eq!(a.len(), b.len());
+        a.iter().zip(b).map(|(x, y)| (x - y).abs() / y.abs().max(1.0)).fold(0.0, f32::max)
+    }
+
+    #[test]
+    fn conv3d_forward_backward_agrees_on_every_backend() {
+        let c = case();
+        let (ref_out, ref_gx) = naive(&c);
+        let ref_out: Vec<f32> = ref_out.iter().map(|&v| v as f32).collect();
+        let ref_gx: Vec<f32> = ref_gx.iter().map(|&v| v as f32).collect();
+        let mut devices = vec![("ndarray", device(BackendKind::NdArray, None).unwrap()), ("flex", Device::flex())];
+        if let Some(w) = test_wgpu_device() {
+            devices.push(("wgpu", w));
+        }
+        let mut results = Vec::new();
+        for (name, d) in &devices {
+            let (out, gx, gw) = run(d, &c);
+            assert!(max_abs_diff(&out, &ref_out) < 1e-4, "{name}: forward differs from naive conv");
+            assert!(max_abs_diff(&gx, &ref_gx) < 1e-4, "{name}: input gradient differs from naive");
+            results.push((name, out, gx, gw));
+        }
+        let (_, o0, x0, w0) = &results[0];
+        for (name, o, x, w) in &results[1..] {
+            assert!(max_abs_diff(o, o0) < 1e-4, "{name} vs ndarray forward");
+            assert!(max_abs_diff(x, x0) < 1e-4, "{name} vs ndarray d/dx");
+            assert!(max_abs_diff(w, w0) < 1e-4, "{name} vs ndarray d/dw");
+        }
+    }
+}
