@@ -3,8 +3,6 @@
 //! Relative error of an array against its reference: `max_i |a_i - b_i| / max(max_i |b_i|, 1e-30)`,
 //! the largest difference over the reference's largest magnitude (per array, per gradient key).
 
-use std::time::Instant;
-
 use burn::module::Module;
 use burn::optim::{AdamConfig, GradientsParams};
 use burn::tensor::{Device, Tensor, TensorData};
@@ -67,7 +65,6 @@ fn netsmall(device: &Device) -> ReferenceNet {
 fn check_dp(dp: Tensor<5>, tolerance: f64, what: &str) {
     assert_eq!(dp.dims(), [4, 4, 4, 4, 3]);
     let err = relative_error(&host(dp), &npy("netsmall_dP_init_b4.npy").data);
-    println!("{what}: dP relative error {err:.3e}");
     assert!(err < tolerance, "{what}: dP relative error {err:.3e} >= {tolerance:e}");
 }
 
@@ -124,7 +121,6 @@ fn torch_keys_of_every_module() {
 
 #[test]
 fn forward_and_loss_match_pytorch_on_flex() {
-    let start = Instant::now();
     let device = Device::flex();
     let (net, b) = (netsmall(&device), batch(&device));
     let dp = net.forward(b.image, b.voxels);
@@ -133,17 +129,12 @@ fn forward_and_loss_match_pytorch_on_flex() {
     let pred_err = relative_error(&host(out.points), &npy("netsmall_pred_init_b4.npy").data);
     let loss = f64::from(host(out.loss)[0]);
     let loss_err = (loss - LOSS_INIT).abs() / LOSS_INIT;
-    println!(
-        "flex: deformed points relative error {pred_err:.3e}, loss {loss} (relative error {loss_err:.3e}), {:?}",
-        start.elapsed()
-    );
     assert!(pred_err < 1e-4, "deformed points relative error {pred_err:.3e}");
     assert!(loss_err < 1e-5, "loss {loss} vs {LOSS_INIT}");
 }
 
 #[test]
 fn every_gradient_matches_pytorch_on_flex() {
-    let start = Instant::now();
     let device = Device::flex().autodiff();
     let (net, b) = (netsmall(&device), batch(&device));
     let out = chamfer_deformation_loss(net.forward(b.image, b.voxels), &b.basis, b.target).unwrap();
@@ -159,13 +150,11 @@ fn every_gradient_matches_pytorch_on_flex() {
             (worst_key, worst) = (key.clone(), err);
         }
     }
-    println!("worst gradient relative error: {worst_key} {worst:.3e} ({:?})", start.elapsed());
     assert!(worst < 1e-3, "gradient of {worst_key}: relative error {worst:.3e}");
 }
 
 #[test]
 fn three_adam_steps_match_pytorch_on_flex() {
-    let start = Instant::now();
     let device = Device::flex().autodiff();
     let (mut net, b) = (netsmall(&device), batch(&device));
     let mut optim = AdamConfig::new().with_beta_1(0.95).with_beta_2(0.999).with_epsilon(1e-8).init();
@@ -179,7 +168,6 @@ fn three_adam_steps_match_pytorch_on_flex() {
             net = optim.step(5e-4, net, grads);
         }
     }
-    println!("Adam losses {losses:?} vs {ADAM_LOSSES:?} ({:?})", start.elapsed());
     for (i, (got, want)) in losses.iter().zip(ADAM_LOSSES).enumerate() {
         assert!((got - want).abs() / want < 1e-4, "loss {i}: {got} vs {want}");
     }
@@ -187,12 +175,10 @@ fn three_adam_steps_match_pytorch_on_flex() {
 
 #[test]
 fn forward_matches_pytorch_on_ndarray() {
-    let start = Instant::now();
     #[allow(deprecated)]
     let device = Device::ndarray();
     let (net, b) = (netsmall(&device), batch(&device));
     check_dp(net.forward(b.image, b.voxels), 1e-4, "ndarray");
-    println!("ndarray forward: {:?}", start.elapsed());
 }
 
 #[test]
@@ -200,8 +186,6 @@ fn forward_matches_pytorch_on_wgpu() {
     let Some(device) = crate::backend::test_wgpu_device() else {
         return;
     };
-    let start = Instant::now();
     let (net, b) = (netsmall(&device), batch(&device));
     check_dp(net.forward(b.image, b.voxels), 1e-3, "wgpu");
-    println!("wgpu forward: {:?}", start.elapsed());
 }

@@ -58,10 +58,6 @@ fn a_few_hundred_steps_raise_recall_well_above_chance() {
     )
     .unwrap();
     let after = state.recalls.last().unwrap();
-    eprintln!(
-        "held-out recall@1 untrained {:.3}, after 300 steps {:.3} (@5 {:.3})",
-        before[0], after.recall_at_1, after.recall_at_5
-    );
     // Chance recall@1 is 1/20 = 0.05. Measured (seed 0): untrained 0.05, after 300 steps 0.75,
     // recall@5 1.0. (Unseeded random nets scored 0.35 to 0.55: they already see each shape's colour.)
     assert!(after.recall_at_1 >= 0.6, "recall@1 {:.2} (untrained {:.2})", after.recall_at_1, before[0]);
@@ -153,7 +149,6 @@ fn the_category_weight_trains_the_classifier_and_needs_one() {
     let weights = run.path().join(crate::retrieval::EMBEDDING_WEIGHTS_FILE);
     let trained = config.net.init(&device).try_load_file(&weights).unwrap();
     let after = accuracy(&trained);
-    eprintln!("held-out view category accuracy of the classifier: untrained {before:.3}, after 80 steps {after:.3}");
     // Chance is 0.2 (5 categories). Measured (seed 0): untrained 0.20, after 80 steps 1.00.
     assert!(after >= 0.7 && after > before + 0.3, "accuracy {after:.2} (untrained {before:.2})");
 }

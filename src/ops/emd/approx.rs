@@ -264,7 +264,6 @@ mod tests {
         assert!(a.total_cost >= sum_ref * (1.0 - 1e-9));
         assert!(a.total_cost <= sum_ref * 1.01, "{} vs {sum_ref}", a.total_cost);
         assert!(a.total_cost - sum_ref <= a.gap_bound + 1e-9);
-        eprintln!("emd_approx 1024: {} (exact {sum_ref}), certified gap {}", a.total_cost, a.gap_bound);
     }
 
     #[test]

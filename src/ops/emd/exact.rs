@@ -182,8 +182,6 @@ mod tests {
             let theirs = matching_cost(&x, &y, &reference);
             assert!((ours - theirs).abs() <= 1e-9 * theirs, "{solver} {n}: {ours} vs {theirs}");
             // Rows may differ from SciPy's only through a tie: both matchings cost the same.
-            let differing = (0..n).filter(|&i| a.matching[i] != reference[i]).count();
-            eprintln!("{solver} emd_{n}: sum {sum} (reference {sum_ref}), {differing} rows differ from SciPy");
             assert!(a.gap_bound < 1e-6, "{solver} {n}: gap bound {}", a.gap_bound);
         }
     }
@@ -200,9 +198,7 @@ mod tests {
 
     #[test]
     fn refdata_4096() {
-        let t = std::time::Instant::now();
         check_refdata(REF_SUMS[2].0, REF_SUMS[2].1);
-        eprintln!("emd_exact 4096 in the test profile: {:.2} s", t.elapsed().as_secs_f64());
     }
 
     #[test]

@@ -63,7 +63,6 @@ fn check_refdata(tag: &str) {
     let scale = grad_ref.iter().fold(0f32, |m, v| m.max(v.abs()));
     let grad_err = max_abs_diff(&grad, &grad_ref);
     assert!(grad_err <= 1e-5 * scale, "{tag}: max |gradD - ref| = {grad_err}, max |ref| = {scale}");
-    eprintln!("{tag}: max |out - ref| = {out_err:e}; max |gradD - ref| = {grad_err:e} (max |ref| {scale})");
 }
 
 #[test]
