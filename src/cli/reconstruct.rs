@@ -194,19 +194,21 @@ fn write_image_folder(
     let json = write(partial.path())?;
     io::write_json(partial.path().join("summary.json"), &json, "an image's summary")?;
     let target = out.join(stem);
-    if target.exists() {
-        std::fs::remove_dir_all(&target).map_err(|e| Error::io(&target, e))?;
-    }
     let partial = partial.keep();
-    // Another process may rename its folder in between: then take its place again.
-    let mut attempts = 0;
+    // A folder already there (an earlier run's, or another process's that renamed first) is moved
+    // aside in one rename and removed after: removing it in place could race with a rename into it.
+    let mut attempt = 0;
     while let Err(e) = std::fs::rename(&partial, &target) {
-        attempts += 1;
-        if attempts >= 3 || !target.exists() {
+        attempt += 1;
+        let occupied = matches!(e.kind(), std::io::ErrorKind::DirectoryNotEmpty | std::io::ErrorKind::AlreadyExists);
+        if attempt > 10 || !occupied {
             let _ = std::fs::remove_dir_all(&partial);
             return Err(Error::io(&target, e));
         }
-        std::fs::remove_dir_all(&target).map_err(|e| Error::io(&target, e))?;
+        let aside = out.join(format!(".old-{stem}-{}-{attempt}", std::process::id()));
+        if std::fs::rename(&target, &aside).is_ok() {
+            std::fs::remove_dir_all(&aside).map_err(|e| Error::io(&aside, e))?;
+        }
     }
     Ok(json)
 }
