@@ -78,3 +78,15 @@ pub(crate) fn awkward_points(n: usize, seed: u64) -> Vec<[f32; 3]> {
         })
         .collect()
 }
+
+/// A scanned shape with only its key: no mesh, renderings or voxels.
+pub(crate) fn bare_record(category: crate::data::Category, id: impl Into<String>) -> crate::data::ShapeRecord {
+    crate::data::ShapeRecord {
+        key: crate::data::ShapeKey::new(category, id),
+        mesh: None,
+        mesh_version: crate::data::layout::ShapeNetVersion::V1,
+        renderings: None,
+        voxels: None,
+        problems: vec![],
+    }
+}

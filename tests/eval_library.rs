@@ -11,7 +11,7 @@ use deformnet::eval::{EvalPlan, Method, ResultsFile, RowCategory, Table, run_eva
 use deformnet::progress::NoProgress;
 
 mod common;
-use common::{ok, path};
+use common::{TinyData, ok, path};
 
 /// Equal up to float noise.
 fn close(a: f64, b: f64) -> bool {
@@ -45,27 +45,11 @@ fn naive_table1_cd(results: &ResultsFile) -> BTreeMap<(String, String), f64> {
 
 /// The tiny dataset's folders and two 2-step runs: `(synth, cache, main, nortrv)`.
 fn tiny_runs(d: &Path) -> [PathBuf; 4] {
-    let (synth, cache, retrieval) = (d.join("synth"), d.join("cache"), d.join("retrieval"));
-    let data = ["--synthetic", path(&synth)];
-    ok(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
-    ok(&[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]].concat());
-    ok(&[
-        &["train-retrieval"][..],
-        &data,
-        &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
-    ]
-    .concat());
-    ok(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
-    let train = |name: &str, extra: &[&str]| {
-        let run = d.join(name);
-        let common =
-            ["--cache", path(&cache), "--steps", "2", "--batch", "2", "--validate-every", "1", "--out", path(&run)];
-        ok(&[&["train"][..], &data, &common, extra].concat());
-        run
-    };
-    let main = train("main", &["--retrieval", path(&retrieval)]);
-    let nortrv = train("nortrv", &["--no-retrieval"]);
-    [synth, cache, main, nortrv]
+    let tiny = TinyData::make(d);
+    let (main, nortrv) = (d.join("main"), d.join("nortrv"));
+    tiny.train(&main, &["--retrieval", path(&tiny.retrieval)]);
+    tiny.train(&nortrv, &["--no-retrieval"]);
+    [tiny.synth, tiny.cache, main, nortrv]
 }
 
 #[test]

@@ -5,7 +5,7 @@
 use std::path::Path;
 
 mod common;
-use common::{ok, path};
+use common::{TinyData, ok, path};
 
 /// Pixels that are not white, and the number of distinct colours.
 fn drawn(png: &Path) -> (usize, usize) {
@@ -19,33 +19,23 @@ fn drawn(png: &Path) -> (usize, usize) {
 fn eval_writes_every_table_and_figure() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let (synth, cache, retrieval, out) = (d.join("synth"), d.join("cache"), d.join("retrieval"), d.join("report"));
-    let data = ["--synthetic", path(&synth)];
-    ok(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
-    ok(&[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]].concat());
-    ok(&[
-        &["train-retrieval"][..],
-        &data,
-        &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
-    ]
-    .concat());
-    ok(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
+    let tiny = TinyData::make(d);
+    let (synth, cache, retrieval, out) = (&tiny.synth, &tiny.cache, &tiny.retrieval, d.join("report"));
+    let data = ["--synthetic", path(synth)];
     let train = |name: &str, extra: &[&str]| {
         let run = d.join(name);
-        let common =
-            ["--cache", path(&cache), "--steps", "2", "--batch", "2", "--validate-every", "1", "--out", path(&run)];
-        ok(&[&["train"][..], &data, &common, extra].concat());
+        tiny.train(&run, extra);
         run
     };
-    let main = train("main", &["--retrieval", path(&retrieval)]);
+    let main = train("main", &["--retrieval", path(retrieval)]);
     let nortrv = train("nortrv", &["--no-retrieval"]);
-    let emd = train("emd", &["--retrieval", path(&retrieval), "--loss", "emd"]);
+    let emd = train("emd", &["--retrieval", path(retrieval), "--loss", "emd"]);
     let variant = format!("no skips={}", path(&main));
     ok(&[
         &["eval", "--checkpoint", path(&main), "--no-retrieval-checkpoint", path(&nortrv)][..],
         &["--emd-checkpoint", path(&emd), "--variant", &variant],
         &data,
-        &["--cache", path(&cache), "--views", "1", "--out", path(&out)],
+        &["--cache", path(cache), "--views", "1", "--out", path(&out)],
     ]
     .concat());
 

@@ -45,18 +45,9 @@ pub fn spread(records: Vec<&ShapeRecord>, count: usize) -> Vec<&ShapeRecord> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::ShapeKey;
-    use crate::data::layout::ShapeNetVersion;
 
     fn record(c: Category, id: usize) -> ShapeRecord {
-        ShapeRecord {
-            key: ShapeKey::new(c, format!("s{id:02}")),
-            mesh: None,
-            mesh_version: ShapeNetVersion::V1,
-            renderings: None,
-            voxels: None,
-            problems: vec![],
-        }
+        crate::testing::bare_record(c, format!("s{id:02}"))
     }
 
     /// 10 records thinned to 4 keep every third (ceil(10 / 4) = 3): indices 0, 3, 6, 9.

@@ -156,28 +156,17 @@ impl Split {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::data::layout::ShapeNetVersion;
-
-    fn record(c: Category, id: &str) -> ShapeRecord {
-        ShapeRecord {
-            key: ShapeKey::new(c, id),
-            mesh: None,
-            mesh_version: ShapeNetVersion::V1,
-            renderings: None,
-            voxels: None,
-            problems: vec![],
-        }
-    }
+    use crate::testing::bare_record as record;
 
     #[test]
     fn r2n2_split_sorts_ids_and_truncates_like_python() {
         // Ids given out of order; the split must sort them.
         let mut records = Vec::new();
         for i in [6, 0, 3, 5, 1, 4, 2] {
-            records.push(record(Category::Chair, &format!("c{i}")));
+            records.push(record(Category::Chair, format!("c{i}")));
         }
         for i in (0..13).rev() {
-            records.push(record(Category::Car, &format!("k{i:02}")));
+            records.push(record(Category::Car, format!("k{i:02}")));
         }
         records.push(record(Category::Airplane, "only"));
         let index = ShapeIndex::from_records(records, vec![]);

@@ -31,3 +31,51 @@ pub fn ok(args: &[&str]) -> String {
 pub fn path(p: &Path) -> &str {
     p.to_str().unwrap()
 }
+
+/// The eval tests' tiny dataset: chairs and cars (5 each, 2 views), its cache (256 / 1024
+/// points), and a 2-step retrieval run with its index.
+#[allow(dead_code)]
+pub struct TinyData {
+    pub synth: std::path::PathBuf,
+    pub cache: std::path::PathBuf,
+    pub retrieval: std::path::PathBuf,
+}
+
+#[allow(dead_code)]
+impl TinyData {
+    /// Generates, prepares, trains the retrieval run and indexes it under `d`.
+    pub fn make(d: &Path) -> Self {
+        let (synth, cache, retrieval) = (d.join("synth"), d.join("cache"), d.join("retrieval"));
+        let data = ["--synthetic", path(&synth)];
+        ok(&["synth", "--out", path(&synth), "--per-category", "5", "--views", "2", "--categories", "chair,car"]);
+        ok(&[&["prepare"][..], &data, &["--cache", path(&cache), "--points", "256", "--dense-points", "1024"]]
+            .concat());
+        ok(&[
+            &["train-retrieval"][..],
+            &data,
+            &["--steps", "2", "--batch-shapes", "2", "--views-per-shape", "2", "--out", path(&retrieval)],
+        ]
+        .concat());
+        ok(&[&["index", "--checkpoint", path(&retrieval)][..], &data].concat());
+        TinyData { synth, cache, retrieval }
+    }
+
+    /// A 2-step DeformNet run in `run` (validated every step), with `extra` flags.
+    pub fn train(&self, run: &Path, extra: &[&str]) {
+        let common = [
+            "--synthetic",
+            path(&self.synth),
+            "--cache",
+            path(&self.cache),
+            "--steps",
+            "2",
+            "--batch",
+            "2",
+            "--validate-every",
+            "1",
+            "--out",
+            path(run),
+        ];
+        ok(&[&["train"][..], &common, extra].concat());
+    }
+}
