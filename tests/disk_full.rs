@@ -11,9 +11,10 @@ use burn::nn::{Linear, LinearConfig};
 use burn::optim::AdamConfig;
 use burn::tensor::Device;
 use deformnet::Error;
-use deformnet::train::checkpoint::PARTIAL_PREFIX;
 use deformnet::train::{CheckpointStore, LoopState, RngState};
 use rand::SeedableRng;
+
+mod common;
 
 /// A tmpfs mounted on a fresh folder for the guard's lifetime.
 struct Tmpfs {
@@ -89,11 +90,7 @@ fn a_checkpoint_on_a_full_disk_fails_clearly_and_keeps_the_previous_one() {
     assert!(message.to_lowercase().contains("no space"), "the error says why: {message}");
 
     assert_eq!(store.steps().unwrap(), [1], "the failed write left no checkpoint");
-    let leftovers: Vec<_> = std::fs::read_dir(store.dir())
-        .unwrap()
-        .flatten()
-        .filter(|e| e.file_name().to_string_lossy().starts_with(PARTIAL_PREFIX))
-        .collect();
+    let leftovers = common::partial_writes(store.dir());
     assert!(leftovers.is_empty(), "no half-written folder is left: {leftovers:?}");
     let loaded = store.load_model(1, LinearConfig::new(200, 200).init(&device)).unwrap();
     assert_eq!(weights(&loaded), weights(&model.valid()), "the previous checkpoint is intact");

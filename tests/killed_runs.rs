@@ -14,14 +14,13 @@ use deformnet::model::DeformNetConfig;
 use deformnet::model::inception::InceptionTrunkConfig;
 use deformnet::retrieval::Embedder;
 use deformnet::train::CheckpointStore;
-use deformnet::train::checkpoint::PARTIAL_PREFIX;
 use deformnet::train::deformnet::load_trained;
 use deformnet::train::retrieval::read_run_config;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 mod common;
-use common::{ok, path};
+use common::{ok, partial_writes, path};
 
 const KILLS: usize = 10;
 
@@ -35,11 +34,6 @@ struct Kills {
 /// The newest complete checkpoint's step (a folder `step-N` with its `state.json`).
 fn newest_step(run: &Path) -> Option<u64> {
     CheckpointStore::new(run, 1).ok()?.steps().ok()?.last().copied()
-}
-
-fn partial_writes(run: &Path) -> usize {
-    let Ok(entries) = std::fs::read_dir(run.join("checkpoints")) else { return 0 };
-    entries.flatten().filter(|e| e.file_name().to_str().is_some_and(|n| n.starts_with(PARTIAL_PREFIX))).count()
 }
 
 fn spawn(args: &[&str], stderr: &Path) -> std::process::Child {
@@ -89,7 +83,7 @@ fn run_with_kills(fresh: &[&str], resume: &[&str], run: &Path, logs: &Path, chec
         if attempt % 2 == 1 {
             // Every other kill waits for a checkpoint write to start (its hidden folder to
             // appear): a write lasts milliseconds, too short to hit by chance often.
-            while partial_writes(run) == 0 && child.try_wait().unwrap().is_none() {
+            while partial_writes(&run.join("checkpoints")).is_empty() && child.try_wait().unwrap().is_none() {
                 assert!(Instant::now() < deadline, "attempt {attempt} wrote no checkpoint");
             }
         } else {
@@ -98,7 +92,7 @@ fn run_with_kills(fresh: &[&str], resume: &[&str], run: &Path, logs: &Path, chec
         child.kill().unwrap();
         child.wait().unwrap();
         kills.total += 1;
-        if partial_writes(run) > 0 {
+        if !partial_writes(&run.join("checkpoints")).is_empty() {
             kills.during_checkpoint_write += 1;
         }
         assert_no_torn_checkpoint(&log);

@@ -282,11 +282,7 @@ fn concurrent_runs_into_one_folder_never_mix_a_result() {
         let from_a = summary["image"].as_str().unwrap().contains("/a/");
         let points = std::fs::read(folder.join("points.ply")).unwrap();
         assert_eq!(points, alone[if from_a { 0 } else { 1 }], "points.ply is the result summary.json names");
-        let leftovers: Vec<_> = std::fs::read_dir(&shared)
-            .unwrap()
-            .flatten()
-            .filter(|e| e.file_name().to_string_lossy().starts_with(".partial-"))
-            .collect();
+        let leftovers = common::partial_writes(&shared);
         assert!(leftovers.is_empty(), "{leftovers:?}");
     }
 }

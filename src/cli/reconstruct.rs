@@ -8,6 +8,7 @@ use deformnet::data::user_image::{MaskSource, frame_object};
 use deformnet::reconstruct::{CategorySource, ImageReconstruction, ReconstructOptions, Reconstruction, Reconstructor};
 use deformnet::render::label::{caption, with_headers};
 use deformnet::render::{Camera, R2N2_FOV_DEG, R2N2_IMAGE_SIZE, ViewParams, render_mesh};
+use deformnet::train::checkpoint::PARTIAL_PREFIX;
 use deformnet::{Error, Result, io};
 use image::RgbaImage;
 
@@ -189,8 +190,10 @@ fn write_image_folder(
     write: impl FnOnce(&Path) -> Result<serde_json::Value>,
 ) -> Result<serde_json::Value> {
     std::fs::create_dir_all(out).map_err(|e| Error::io(out, e))?;
-    let partial =
-        tempfile::Builder::new().prefix(&format!(".partial-{stem}-")).tempdir_in(out).map_err(|e| Error::io(out, e))?;
+    let partial = tempfile::Builder::new()
+        .prefix(&format!("{PARTIAL_PREFIX}{stem}-"))
+        .tempdir_in(out)
+        .map_err(|e| Error::io(out, e))?;
     let json = write(partial.path())?;
     io::write_json(partial.path().join("summary.json"), &json, "an image's summary")?;
     let target = out.join(stem);

@@ -7,7 +7,7 @@ use std::sync::Arc;
 use burn::tensor::Device;
 
 use super::CorrespondenceStore;
-use super::deformnet::{PointLoss, TemplateChoice, TrainData};
+use super::deformnet::{DeformTrainConfig, PointLoss, TemplateChoice, TrainData};
 use crate::Result;
 use crate::data::batch::{
     DatasetConfig, ImageConfig, Mixture, RandomSameCategory, ShapeViewDataset, TemplatePool, TemplateSampler,
@@ -16,8 +16,6 @@ use crate::data::cache::ShapeCache;
 use crate::data::{ShapeRecord, Skipped};
 use crate::progress::Progress;
 use crate::retrieval::{Embedder, RETRIEVAL_CANDIDATES, RetrievalIndex, RetrievalSampler};
-
-use super::deformnet::DeformTrainConfig;
 
 /// [`TrainData`] and what was left out building it.
 pub struct BuiltTrainData {

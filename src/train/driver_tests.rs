@@ -8,6 +8,7 @@ use serde_json::Value;
 
 use super::*;
 use crate::progress::NoProgress;
+use crate::train::retrieval::RetrievalFigures;
 
 /// A one-weight model `y = w x`, trained by plain SGD on `(w - target)^2`: every step's loss,
 /// gradient and update are known in closed form, so the driver's bookkeeping can be checked
@@ -28,26 +29,6 @@ struct ToyConfig {
     rate: f64,
     steps: u64,
     max_bad_steps: usize,
-}
-
-#[derive(Debug, Clone, Copy, Default, Serialize)]
-struct ToyFigures {
-    loss: f64,
-}
-
-impl StepFigures for ToyFigures {
-    fn loss(&self) -> f64 {
-        self.loss
-    }
-    fn accumulate(&mut self, other: &Self) {
-        self.loss += other.loss;
-    }
-    fn divide(&mut self, n: f64) {
-        self.loss /= n;
-    }
-    fn status(&self) -> String {
-        format!("loss {}", self.loss)
-    }
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -71,7 +52,7 @@ fn weight(model: &Linear) -> f64 {
 impl TrainTask for Toy {
     type Model = Linear;
     type Config = ToyConfig;
-    type Figures = ToyFigures;
+    type Figures = RetrievalFigures;
     type Validation = Distance;
     const RESUME_MAY_CHANGE: &'static [&'static str] = &["steps"];
 
@@ -104,7 +85,7 @@ impl TrainTask for Toy {
         let rate = self.config.rate;
         Ok(Schedule::OfStep(Box::new(move |_| rate)))
     }
-    fn step(&mut self, model: &Linear, step: u64, _: &dyn Progress) -> Result<StepOutcome<ToyFigures>> {
+    fn step(&mut self, model: &Linear, step: u64, _: &dyn Progress) -> Result<StepOutcome<RetrievalFigures>> {
         let one = Tensor::<2>::ones([1, 1], &self.device);
         let diff = model.forward(one).sub_scalar(self.config.target);
         let mut loss = diff.clone().mul(diff).sum();
@@ -114,7 +95,7 @@ impl TrainTask for Toy {
         let value = loss.clone().into_scalar::<f32>() as f64;
         self.losses.push(value);
         let grads = GradientsParams::from_grads(loss.backward(), model);
-        Ok(StepOutcome { grads: vec![(grads, self.device.clone())], figures: ToyFigures { loss: value } })
+        Ok(StepOutcome { grads: vec![(grads, self.device.clone())], figures: RetrievalFigures { loss: value } })
     }
     fn validate(&mut self, model: &Linear, _: u64) -> Result<Option<Distance>> {
         Ok(Some(Distance { distance: (weight(model) - self.config.target).abs() }))

@@ -79,3 +79,15 @@ impl TinyData {
         ok(&[&["train"][..], &common, extra].concat());
     }
 }
+
+/// The hidden `.partial-*` folders under `dir` (writes not yet renamed into place, or left by a
+/// killed process); none when `dir` does not exist.
+#[allow(dead_code)]
+pub fn partial_writes(dir: &Path) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    entries
+        .flatten()
+        .filter_map(|e| e.file_name().to_str().map(str::to_string))
+        .filter(|n| n.starts_with(deformnet::train::checkpoint::PARTIAL_PREFIX))
+        .collect()
+}
